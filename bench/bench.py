@@ -42,9 +42,9 @@ SPEEDS = [0.25, 0.2, 0.25, 0.2]
 
 # --------------------------------------------------------------------------- child side
 def make_problem(repeat: int):
-    from gltrack.gls import TrackingProblem
-    from gltrack.model import crane2d
-    from gltrack.reference import sample_path
+    from gltrack.core.model import crane2d
+    from gltrack.core.reference import sample_path
+    from gltrack.gls.problem import TrackingProblem
 
     wp = [WAYPOINTS[0]] + [p for _ in range(repeat) for p in WAYPOINTS[1:]]
     ref = sample_path(wp, SPEEDS * repeat, (1.5, 1.5), 0.01)
@@ -55,7 +55,7 @@ def discrete_cost(problem, x, u):
     """The discrete objective both formulations are scored with."""
     import numpy as np
 
-    from gltrack.diffmat import differentiation_matrix
+    from gltrack.core.diffmat import differentiation_matrix
 
     ref = problem.reference
     dt = ref.dt
@@ -70,8 +70,8 @@ def discrete_cost(problem, x, u):
 def child_gls(solver: str, repeat: int, reps: int) -> dict:
     import numpy as np
 
-    from gltrack import banded
-    from gltrack.gls import assemble, solve_sparse
+    from gltrack.gls import banded
+    from gltrack.gls.sparse import assemble, solve_sparse
 
     problem = make_problem(repeat)
     n = problem.reference.n
@@ -114,9 +114,9 @@ def child_cvxpy(repeat: int, reps: int) -> dict:
     import cvxpy as cp
     import numpy as np
 
-    from gltrack.diffmat import differentiation_matrix
-    from gltrack.gls import input_equation_coeffs, kink_corrections
-    from gltrack.model import rest_state
+    from gltrack.core.diffmat import differentiation_matrix
+    from gltrack.core.model import rest_state
+    from gltrack.gls.discretise import input_equation_coeffs, kink_corrections
 
     problem = make_problem(repeat)
     ref, model = problem.reference, problem.model
@@ -162,7 +162,7 @@ def child_cvxpy(repeat: int, reps: int) -> dict:
 
 def child_end_to_end(repeat: int) -> dict:
     t0 = time.perf_counter()
-    from gltrack.gls import solve
+    from gltrack.gls.driver import solve
 
     problem = make_problem(repeat)
     t1 = time.perf_counter()

@@ -12,9 +12,14 @@ __all__ = [
     "ExitStatus",
     "GltrackError",
     "SpecError",
+    "OptionError",
     "IllPosedError",
     "SolveError",
+    "LimitUnattainable",
     "OutputError",
+    "GateError",
+    "ExprError",
+    "YamlError",
 ]
 
 
@@ -53,6 +58,21 @@ class SpecError(GltrackError, ValueError):
         return f"{where}: {self.message}"
 
 
+class OptionError(GltrackError, ValueError):
+    """A library argument (a command-line option, for the CLI) is invalid.
+
+    ``option`` is the argument's name in the library (``sweep``, ``settle``); the CLI shows
+    it as its flag.  ``str()`` is ``"<option>: <message>"``.
+    """
+
+    exit_status = ExitStatus.INVALID_INPUT
+
+    def __init__(self, option: str, message: str):
+        self.option = option
+        self.message = message
+        super().__init__(f"{option}: {message}")
+
+
 class IllPosedError(GltrackError, ValueError):
     """The optimisation problem has no unique solution (a modelling mistake)."""
 
@@ -65,7 +85,33 @@ class SolveError(GltrackError, ArithmeticError):
     exit_status = ExitStatus.SOLVE_FAILED
 
 
+class LimitUnattainable(GltrackError, ValueError):
+    """No trajectory of the requested kind meets the limits (exit 1, nothing written)."""
+
+    exit_status = ExitStatus.LIMIT_VIOLATED
+
+
 class OutputError(GltrackError, OSError):
     """The output folder cannot be written."""
 
     exit_status = ExitStatus.INVALID_INPUT
+
+
+class GateError(GltrackError, ValueError):
+    """An output folder cannot be checked (missing or corrupt files): exit 2."""
+
+    exit_status = ExitStatus.INVALID_INPUT
+
+
+class ExprError(ValueError):
+    """A matrix-entry expression is not valid; the message says why (the spec layer adds
+    the file, key and line)."""
+
+
+class YamlError(ValueError):
+    """A spec is not acceptable YAML; ``line`` is 1-based where known."""
+
+    def __init__(self, message: str, line: int | None = None):
+        self.message = message
+        self.line = line
+        super().__init__(message)

@@ -8,10 +8,10 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-from gltrack.compiler import compile_problem
-from gltrack.gls import solve
-from gltrack.limits import limit_checks, limit_set, violations
-from gltrack.spec import load_spec
+from gltrack.compile.compiler import compile_problem
+from gltrack.gls.driver import solve
+from gltrack.limits.checks import limit_checks, limit_set, violations
+from gltrack.spec.build import load_spec
 
 
 def peaks(checks):

@@ -18,9 +18,9 @@ PAPER_MUS = (0.5e-3, 0.5e-3)
 
 @pytest.fixture(scope="session")
 def paper_problem():
-    from gltrack.gls import TrackingProblem
-    from gltrack.model import crane2d
-    from gltrack.reference import sample_path
+    from gltrack.core.model import crane2d
+    from gltrack.core.reference import sample_path
+    from gltrack.gls.problem import TrackingProblem
 
     ref = sample_path(PAPER_WAYPOINTS, PAPER_SPEEDS, (1.5, 1.5), 0.01)
     return TrackingProblem(crane2d(1.316, 0.419), ref, PAPER_MUS, 7)
@@ -28,7 +28,7 @@ def paper_problem():
 
 @pytest.fixture(scope="session")
 def paper_solution(paper_problem):
-    from gltrack.gls import solve
+    from gltrack.gls.driver import solve
 
     return solve(paper_problem, "sparse")
 

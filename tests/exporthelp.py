@@ -62,8 +62,8 @@ def write(tmp: Path, text: str, fname: str = "spec.yaml") -> Path:
 
 
 def compile_text(tmp: Path, text: str, fname: str = "spec.yaml"):
-    from gltrack.compiler import compile_problem
-    from gltrack.spec import load_spec
+    from gltrack.compile.compiler import compile_problem
+    from gltrack.spec.build import load_spec
 
     compiled = load_spec(write(tmp, text, fname))
     return compiled, compile_problem(compiled)
@@ -72,9 +72,9 @@ def compile_text(tmp: Path, text: str, fname: str = "spec.yaml"):
 @functools.lru_cache(maxsize=None)
 def robot_outputs() -> dict[str, str]:
     """The files of specs/paper-crane-robot.yaml (every format), compiled once."""
-    from gltrack.compiler import compile_problem
-    from gltrack.spec import load_spec
-    from gltrack.writers import output_files
+    from gltrack.compile.compiler import compile_problem
+    from gltrack.compile.outputs import output_files
+    from gltrack.spec.build import load_spec
 
     compiled = load_spec(ROOT / "specs" / "paper-crane-robot.yaml")
     result = compile_problem(compiled)
@@ -84,8 +84,8 @@ def robot_outputs() -> dict[str, str]:
 
 @functools.lru_cache(maxsize=None)
 def robot_result():
-    from gltrack.compiler import compile_problem
-    from gltrack.spec import load_spec
+    from gltrack.compile.compiler import compile_problem
+    from gltrack.spec.build import load_spec
 
     compiled = load_spec(ROOT / "specs" / "paper-crane-robot.yaml")
     return compiled, compile_problem(compiled)

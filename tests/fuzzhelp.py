@@ -19,7 +19,7 @@ from pathlib import Path
 import yaml
 from hypothesis import strategies as st
 
-from gltrack.yamlio import load_yaml
+from gltrack.spec.yamlio import load_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))

@@ -10,11 +10,13 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from gltrack import banded
+from gltrack.core.model import LinearModel, crane2d
+from gltrack.core.reference import sample_path
 from gltrack.errors import IllPosedError
-from gltrack.gls import METHODS, TrackingProblem, assemble, solve, solve_sparse
-from gltrack.model import LinearModel, crane2d
-from gltrack.reference import sample_path
+from gltrack.gls import banded
+from gltrack.gls.driver import METHODS, solve
+from gltrack.gls.problem import TrackingProblem
+from gltrack.gls.sparse import assemble, solve_sparse
 
 WAYPOINTS = [[0, 0], [0.30, 0], [0.32, 0.16], [0.02, 0.16], [0, 0]]
 SPEEDS = [0.25, 0.2, 0.25, 0.2]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from gltrack.diffmat import differentiation_matrix, fornberg_weights, stencil_table
+from gltrack.core.diffmat import differentiation_matrix, fornberg_weights, stencil_table
 
 
 @pytest.mark.parametrize("support", [3, 5, 7, 9, 11])

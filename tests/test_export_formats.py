@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 import yaml
 
+from gltrack.core.frames import Frame, rotvec_to_quaternion
 from gltrack.export.cam import cam_columns, cam_csv
 from gltrack.export.csvfmt import read_setpoints_csv, setpoints_csv
 from gltrack.export.jsonfmt import read_setpoints_json
 from gltrack.export.ros2 import yaml_float
 from gltrack.export.units import Units
 from gltrack.export.urscript import parse_program
-from gltrack.frames import Frame, rotvec_to_quaternion
 
-from .exporthelp import crane_spec, compile_text, robot_outputs, robot_result
+from .exporthelp import compile_text, crane_spec, robot_outputs, robot_result
 
 # --------------------------------------------------------------------------------------------
 # ROS 2 message definitions (trajectory_msgs, geometry_msgs, std_msgs, builtin_interfaces),
@@ -240,7 +240,7 @@ def test_cam_table_layout():
 
 def test_default_export_block_reproduces_the_standard_files(tmp_path):
     """cycle = dt and SI units: setpoints.csv is byte-identical to the output without export."""
-    from gltrack.writers import output_files
+    from gltrack.compile.outputs import output_files
 
     plain_c, plain = compile_text(tmp_path, crane_spec(), "plain.yaml")
     ex_c, ex = compile_text(tmp_path, crane_spec("formats: [csv, json]"), "ex.yaml")

@@ -8,7 +8,7 @@ import pytest
 
 from gltrack.cli import main
 from gltrack.errors import SpecError
-from gltrack.spec import load_spec
+from gltrack.spec.build import load_spec
 
 from .exporthelp import axis_spec, compile_text, crane_spec, write
 
@@ -109,7 +109,7 @@ def test_extended_dwell_is_reported(tmp_path):
 
 
 def test_schema_includes_the_export_block():
-    from gltrack.spec import json_schema
+    from gltrack.spec.schema import json_schema
 
     schema = json.dumps(json_schema())
     for key in ("cycle", "rotation_deg", "lookahead_time", "joint_names", "decimals"):

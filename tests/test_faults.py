@@ -20,7 +20,7 @@ import pytest
 from conftest import ROOT
 from fuzzhelp import assert_one_error_line, check_folder_consistent, run_main
 
-from gltrack.writers import STAGE_PREFIX
+from gltrack.constants import STAGE_PREFIX
 
 KILL_ROUNDS = int(os.environ.get("GLTRACK_KILL_ROUNDS", "30") or 30)
 FAST_SPECS = ["paper-crane", "crane1d-damped", "flexible-axis"]

@@ -19,8 +19,19 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-from fuzzhelp import (BASES, ROOT, assert_nothing_written, assert_one_error_line, check_folder_consistent, dump,
-                      examples, invalid_spec, run_main, valid_ish_spec, write_spec)
+from fuzzhelp import (
+    BASES,
+    ROOT,
+    assert_nothing_written,
+    assert_one_error_line,
+    check_folder_consistent,
+    dump,
+    examples,
+    invalid_spec,
+    run_main,
+    valid_ish_spec,
+    write_spec,
+)
 from hypothesis import HealthCheck, given, settings
 
 SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],

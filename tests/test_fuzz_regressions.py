@@ -54,10 +54,10 @@ def test_fifo_as_spec_is_refused_not_read(tmp_path):
 
 
 def test_every_message_is_one_line():
-    import io
     import contextlib
+    import io
 
-    from gltrack.cli import _err
+    from gltrack.cli.console import error_line as _err
 
     buf = io.StringIO()
     with contextlib.redirect_stderr(buf):

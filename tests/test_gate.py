@@ -144,9 +144,10 @@ def test_bad_fd_tol(written):
 
 
 def test_gate_does_not_import_the_solver(written):
-    code = ("import sys\nfrom gltrack.gate import check_folder\n"
+    code = ("import sys\nfrom gltrack.verify.gate import check_folder\n"
             f"r = check_folder({str(written)!r})\nassert r.ok\n"
-            "bad = [m for m in ('gltrack.gls', 'gltrack.diffmat', 'gltrack.compiler', 'gltrack.hardlimits') "
+            "bad = [m for m in ('gltrack.gls.driver', 'gltrack.gls.banded', 'gltrack.gls.sparse', "
+            "'gltrack.core.diffmat', 'gltrack.compile.compiler', 'gltrack.limits.hard') "
             "if m in sys.modules]\nassert not bad, bad\n")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=str(__import__("pathlib").Path(__file__).parents[1]))
 

@@ -8,10 +8,11 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 from truth import zoh_tracking
 
+from gltrack.core.model import LinearModel, augmented_system, crane2d, rest_state
+from gltrack.core.reference import sample_path
 from gltrack.errors import IllPosedError
-from gltrack.gls import TrackingProblem, solve
-from gltrack.model import LinearModel, augmented_system, crane2d, rest_state
-from gltrack.reference import sample_path
+from gltrack.gls.driver import solve
+from gltrack.gls.problem import TrackingProblem
 
 
 def _truth(problem, rho, waypoints, speeds, dwell):
@@ -189,7 +190,7 @@ def test_error_estimate_tracks_the_true_error(seed, p, q):
     """The a posteriori estimate (a second solve with a longer stencil) is within an order of
     magnitude of the error against the truth, on well and badly conditioned systems alike
     (condition estimates 1e10..4e11); residuals alone (~1e-14) cannot tell these apart."""
-    from gltrack.compiler import discretisation_error_estimate
+    from gltrack.gls.driver import discretisation_error_estimate
 
     prob, wps = _random_problem(seed, p, q)
     s = solve(prob)
@@ -202,7 +203,8 @@ def test_error_estimate_tracks_the_true_error(seed, p, q):
 
 @pytest.mark.parametrize("seed,p,q", RANDOM_CASES[:3])
 def test_error_estimate_small_on_well_conditioned_systems(seed, p, q):
-    from gltrack.compiler import DISCRETISATION_TOLERANCE, discretisation_error_estimate
+    from gltrack.constants import DISCRETISATION_TOLERANCE
+    from gltrack.gls.driver import discretisation_error_estimate
 
     prob, _ = _random_problem(seed, p, q)
     est = discretisation_error_estimate(prob, solve(prob))
@@ -269,7 +271,7 @@ def test_kinks_closer_than_the_stencil_accumulate():
     assert gaps.min() < 0.03
     from dataclasses import replace
 
-    from gltrack.gls import chain_matrices, input_equation_coeffs, kink_corrections
+    from gltrack.gls.discretise import chain_matrices, input_equation_coeffs, kink_corrections
 
     chain = chain_matrices(ref.n, ref.dt, 7, 2)
     coeffs = input_equation_coeffs(PAPER_MUS)

@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from gltrack.gls import TrackingProblem, solve
-from gltrack.hardlimits import build_qp, solve_hard
-from gltrack.limits import LimitSet, limit_set
-from gltrack.model import crane2d, rest_state
-from gltrack.reference import sample_path
-from gltrack.spec import load_spec
+from gltrack.core.model import crane2d, rest_state
+from gltrack.core.reference import sample_path
+from gltrack.gls.driver import solve
+from gltrack.gls.problem import TrackingProblem
+from gltrack.limits.checks import LimitSet, limit_set
+from gltrack.limits.hard import build_qp, solve_hard
+from gltrack.spec.build import load_spec
 
 from .limhelp import paper_spec, read_setpoints, run_cli
 from .truth import zoh_tracking

@@ -6,9 +6,10 @@ import json
 
 import numpy as np
 
-from gltrack.gls import TrackingProblem, solve
-from gltrack.model import crane2d, rest_state
-from gltrack.reference import sample_path
+from gltrack.core.model import crane2d, rest_state
+from gltrack.core.reference import sample_path
+from gltrack.gls.driver import solve
+from gltrack.gls.problem import TrackingProblem
 
 from .limhelp import paper_spec, run_cli
 from .truth import zoh_tracking

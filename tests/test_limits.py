@@ -8,9 +8,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from gltrack.gls import solve
-from gltrack.limits import limit_checks, limit_set, violations
-from gltrack.spec import load_spec
+from gltrack.gls.driver import solve
+from gltrack.limits.checks import limit_checks, limit_set, violations
+from gltrack.spec.build import load_spec
 
 from .limhelp import paper_spec, read_setpoints, run_cli
 

@@ -10,12 +10,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gltrack.mjsim import available
+from gltrack.verify.mjsim import available
 
 pytestmark = pytest.mark.skipif(available() is not None, reason=str(available()))
 
-from gltrack.outdir import load_output  # noqa: E402
-from gltrack.simulate import SetpointPath, simulate_spherical  # noqa: E402
+from gltrack.core.hermite import SetpointPath  # noqa: E402
+from gltrack.io.outdir import load_output  # noqa: E402
+from gltrack.verify.simulate import simulate_spherical  # noqa: E402
 
 from .verify_helpers import compile_to  # noqa: E402
 
@@ -30,7 +31,7 @@ def short(tmp_path_factory):
 def test_mujoco_and_ode_agree_on_the_same_setpoints(short, mode, damping, tol):
     # linear interpolation: MuJoCo spreads each impulse over one 1 ms step; damping: its force is
     # held over each step (first order in the step), hence the looser tolerances there
-    from gltrack.mjsim import simulate_mujoco
+    from gltrack.verify.mjsim import simulate_mujoco
 
     path = SetpointPath(short.dt, short.pos, short.vel, short.acc, mode)
     t = np.arange(len(short.t) + 100) * short.dt
@@ -48,7 +49,7 @@ def test_mujoco_and_ode_agree_on_the_same_setpoints(short, mode, damping, tol):
 def test_mjcf_is_a_valid_model_with_the_right_joints():
     import mujoco
 
-    from gltrack.mjsim import crane_mjcf
+    from gltrack.verify.mjsim import crane_mjcf
 
     m = mujoco.MjModel.from_xml_string(crane_mjcf(1.3, 0.4))
     kinds = [int(m.jnt_type[i]) for i in range(m.njnt)]

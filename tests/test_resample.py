@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gltrack.resample import quintic_hermite, resample
+from gltrack.export.resample import quintic_hermite, resample
 
 from .exporthelp import robot_result
 

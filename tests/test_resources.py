@@ -6,8 +6,9 @@ import pytest
 from conftest import ROOT
 from limhelp import run_cli
 
-from gltrack.errors import SpecError
-from gltrack.spec import DEFAULT_MEMORY_BUDGET, load_spec, parse_memory_budget, resolve_memory_budget
+from gltrack.constants import DEFAULT_MEMORY_BUDGET
+from gltrack.errors import OptionError, SpecError
+from gltrack.spec.build import load_spec, parse_memory_budget, resolve_memory_budget
 
 PAPER = ROOT / "specs" / "paper-crane.yaml"
 
@@ -27,7 +28,7 @@ def test_parse_memory_budget(text, nbytes):
 
 @pytest.mark.parametrize("bad", ["", "abc", "0", "-5", "2XB", "nan", "inf GiB"])
 def test_parse_memory_budget_refuses(bad):
-    with pytest.raises(SpecError, match="memory budget"):
+    with pytest.raises(OptionError, match="memory budget"):
         parse_memory_budget(bad)
 
 

@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from gltrack.model import crane2d
-from gltrack.shaping import crane_mode, design, shape_samples
-from gltrack.simulate import SetpointPath, simulate_linear
+from gltrack.core.hermite import SetpointPath
+from gltrack.core.model import crane2d
+from gltrack.verify.shaping import crane_mode, design, shape_samples
+from gltrack.verify.simulate import simulate_linear
 
 G = 9.81
 

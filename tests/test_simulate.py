@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from scipy.special import ellipk
 
-from gltrack.model import LinearModel, crane2d
-from gltrack.simulate import SetpointPath, pendulum_energy, simulate_linear, simulate_spherical
+from gltrack.core.hermite import SetpointPath
+from gltrack.core.model import LinearModel, crane2d
+from gltrack.verify.simulate import pendulum_energy, simulate_linear, simulate_spherical
 
 G = 9.81
 

@@ -4,10 +4,11 @@ import textwrap
 
 import pytest
 
-from gltrack.errors import SpecError
-from gltrack.expr import ExprError, evaluate
-from gltrack.spec import json_schema, parse_spec
-from gltrack.yamlio import load_yaml
+from gltrack.errors import ExprError, SpecError
+from gltrack.spec.build import parse_spec
+from gltrack.spec.expr import evaluate
+from gltrack.spec.schema import json_schema
+from gltrack.spec.yamlio import load_yaml
 
 BASE = textwrap.dedent("""\
     name: t
@@ -42,7 +43,7 @@ LINEAR = textwrap.dedent("""\
 
 
 def compile_text(text, source="spec.yaml"):
-    from gltrack.spec import compile_spec
+    from gltrack.spec.build import compile_spec
 
     spec, lines = parse_spec(text, source)
     return compile_spec(spec, lines, source)

@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gltrack.errors import SpecError
-from gltrack.outdir import load_output
-from gltrack.verify import (VerifyOptions, contour_distance, model_params, parse_sweep, rest_start,
-                            verify_output)
+from gltrack.errors import OptionError
+from gltrack.io.outdir import load_output
+from gltrack.verify.run import VerifyOptions, contour_distance, model_params, parse_sweep, rest_start, verify_output
 
 from .verify_helpers import SHORT_LINEAR, compile_to
 
@@ -84,7 +83,7 @@ def test_parse_sweep_forms_and_errors():
     assert parse_sweep("length=-10%:+10%:3", p).values == pytest.approx([1.8, 2.0, 2.2])
     assert parse_sweep("damping=0:0.4:3", p).values == pytest.approx([0.0, 0.2, 0.4])
     for bad in ("length", "mass=-1%:1%:3", "length=-1%:1:3", "damping=-10%:10%:3", "length=1:2:1"):
-        with pytest.raises(SpecError):
+        with pytest.raises(OptionError):
             parse_sweep(bad, p)
 
 
@@ -101,7 +100,7 @@ def test_linear_type_model_skips_the_pendulum_and_sweeps_its_params(tmp_path):
 
 
 def test_rest_start_is_the_perturbed_equilibrium(crane):
-    from gltrack.verify import perturbed_model
+    from gltrack.verify.run import perturbed_model
 
     m = perturbed_model(crane, "length", 1.3)
     x0 = rest_start(m, crane.states[0], crane.pos[0])

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from gltrack.cli import main
-from gltrack.outdir import load_output
-from gltrack.simulate import SetpointPath, simulate_spherical
+from gltrack.core.hermite import SetpointPath
+from gltrack.io.outdir import load_output
+from gltrack.verify.simulate import simulate_spherical
 
 from .verify_helpers import SHORT_CRANE, SHORT_LINEAR, compile_to, write_spec
 
@@ -130,7 +131,7 @@ def test_missing_and_corrupt_folders_exit_2(tmp_path, capsys):
 @pytest.mark.parametrize("args,msg", [
     (["--sweep", "rope=-5%:5%:3"], "unknown model parameter 'rope'"),
     (["--sweep", "length=-5%"], "expected NAME=LO:HI:N"),
-    (["--interp", "spline"], "--interp must be one of"),
+    (["--interp", "spline"], "--interp: must be one of"),
     (["--baseline", "zvdd"], "--baseline must be one of"),
     (["--tol-prediction", "-1"], "--tol-prediction must be a positive number"),
 ])
@@ -225,10 +226,10 @@ def test_evaluate_missing_file_exit_2(tmp_path, capsys):
 
 
 def test_mujoco_requested_but_unavailable_exits_2(tmp_path, capsys, monkeypatch):
-    import gltrack.mjsim
+    import gltrack.verify.mjsim
 
     folder = compile_to(tmp_path)
-    monkeypatch.setattr(gltrack.mjsim, "available", lambda: "MuJoCo is not installed (test)")
+    monkeypatch.setattr(gltrack.verify.mjsim, "available", lambda: "MuJoCo is not installed (test)")
     assert main(["verify", str(folder), "--mujoco", "--no-plots"]) == 2
     assert "--mujoco: MuJoCo is not installed (test)" in _one_line_error(capsys)
     assert not (folder / "verify.json").exists()

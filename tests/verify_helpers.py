@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gltrack.compiler import compile_problem
-from gltrack.spec import load_spec
-from gltrack.writers import write_outputs
+from gltrack.compile.compiler import compile_problem
+from gltrack.compile.outputs import write_outputs
+from gltrack.spec.build import load_spec
 
 SHORT_CRANE = """\
 name: {name}

@@ -1,7 +1,7 @@
 """Controller-ready outputs (the spec's ``export:`` block).
 
 :func:`prepare_export` resamples the solution to the controller cycle
-(:mod:`gltrack.resample`), checks the limits on the resampled stream and records the
+(:mod:`gltrack.export.resample`), checks the limits on the resampled stream and records the
 export in the report; :func:`export_files` renders each requested format with its one
 writer:
 
@@ -17,6 +17,7 @@ urscript   ``program.script``                               :mod:`gltrack.export
 ========== ================================================ ==============================
 
 Without an ``export`` block nothing here runs and the outputs are the standard ones.
-The pipeline lives in :mod:`gltrack.export.pipeline`; this package imports nothing heavy, so
-:mod:`gltrack.spec` can use :mod:`gltrack.export.config` without import cycles.
+The pipeline lives in :mod:`gltrack.export.pipeline`, the resolved settings in
+:mod:`gltrack.export.plan` and the resampling in :mod:`gltrack.export.resample`; the
+``export:`` block itself is part of the spec format (:mod:`gltrack.spec.schema`).
 """

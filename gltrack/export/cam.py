@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..writers import fmt
+from ..io.text import fmt
 from .units import Units
 
 __all__ = ["cam_csv", "cam_columns"]

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..writers import csv_text
+from ..io.text import csv_text
 from .units import Units
 
 __all__ = ["setpoints_csv", "column_names", "read_setpoints_csv"]

@@ -1,16 +1,26 @@
-"""The export pipeline: resample, check the stream, render the formats (see the package)."""
+"""The export pipeline: resample, check the stream, render the formats (see the package).
+
+:func:`prepare_export` returns an :class:`ExportResult` and changes nothing it is given; the
+compiler adds its checks to the compile result and :mod:`gltrack.compile.report` writes them.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-from ..compiler import LimitCheck
-from ..resample import Stream, resample
-from .config import ExportPlan, ExportSpec, plan_export, validate_export, whole_ns
+from ..core.reference import whole_ns
+from ..gls.problem import Solution, TrackingProblem
+from ..limits.checks import LimitCheck, limit_checks, limit_set
+from . import cam, csvfmt, jsonfmt, ros2, urscript
+from .plan import ExportPlan, plan_export
+from .resample import Stream, resample
 from .units import Units
 
-__all__ = ["ExportSpec", "ExportResult", "StreamLimitCheck", "prepare_export", "export_files",
-           "validate_export", "FILES"]
+if TYPE_CHECKING:
+    from ..spec.schema import Spec
+
+__all__ = ["ExportResult", "StreamLimitCheck", "prepare_export", "export_report", "export_files", "FILES"]
 
 FILES = {"csv": ("setpoints.csv",), "json": ("setpoints.json",), "cam": ("cam.csv",),
          "ros2": ("joint_trajectory.yaml", "multi_dof_trajectory.yaml"), "urscript": ("program.script",)}
@@ -36,29 +46,31 @@ class ExportResult:
     checks: list[LimitCheck]
     files: list[str]
     notes: list[str] = field(default_factory=list)
+    #: the stream's checks that join the compile result's limits (resampled streams only)
+    grid_checks: list[LimitCheck] = field(default_factory=list)
 
 
-def prepare_export(compiled, result) -> ExportResult | None:
-    """Resample, check limits on the stream, extend ``result.limits`` and the report."""
-    spec = compiled.spec
-    if getattr(spec, "export", None) is None:
+
+def prepare_export(spec: Spec, problem: TrackingProblem, sol: Solution) -> ExportResult | None:
+    """Resample to the controller cycle and check the limits on the stream (None without an
+    export block).  ``ExportResult.grid_checks`` are the stream's checks as they join the
+    compile result's limits (only when the stream is resampled: on the grid they are the
+    grid's own checks)."""
+    if spec.export is None:
         return None
-    problem = compiled.problem
     model = problem.model
-    sol = result.solution
     dt = problem.reference.dt
     plan = plan_export(spec, model, dt)
     stream = resample(sol.du, dt, plan.cycle)
-    from ..limits import limit_checks, limit_set  # per axis, norm and position, as on the grid
-
     du = [stream.position, stream.velocity, stream.acceleration, stream.jerk]
-    checks = limit_checks(stream.t, du, limit_set(spec.limits, model.inputs))
+    checks = limit_checks(stream.t, du, limit_set(spec.limits, model.inputs))  # as on the grid
     notes = []
+    extra: list[LimitCheck] = []
     if stream.resampled:
         notes.append(f"resampled from the {dt:g} s solve grid to the {plan.cycle:g} s cycle "
                      "(quintic Hermite: positions, velocities, accelerations exact at the grid samples)")
-        result.limits.extend(StreamLimitCheck(c.quantity, c.axis, c.limit, c.peak, c.k, c.t, c.ok, c.lower,
-                                              cycle=plan.cycle) for c in checks)
+        extra = [StreamLimitCheck(c.quantity, c.axis, c.limit, c.peak, c.k, c.t, c.ok, c.lower, cycle=plan.cycle)
+                 for c in checks]
     if stream.extended:
         notes.append(f"the final dwell is extended by {stream.extended:g} s to end on a multiple of the cycle")
     files = []
@@ -69,43 +81,34 @@ def prepare_export(compiled, result) -> ExportResult | None:
                              f"({', '.join(model.inputs)}) are not 2 or 3 Cartesian axes")
                 continue
             files.append(name)
-    result.export = ExportResult(plan, stream, checks, files, notes)
-    # the report built by compile_problem (auto/hard weights included), with the stream's
-    # checks added to the limits and the verdict
-    report = result.report
-    report["ok"] = result.ok
-    report["limits"] = [c.as_dict() for c in result.limits]
-    report["violations"] = [c.as_dict() for c in result.limits if not c.ok]
-    report["export"] = {
+    return ExportResult(plan, stream, checks, files, notes, extra)
+
+
+def export_report(ex: ExportResult, inputs: tuple[str, ...]) -> dict:
+    """The ``export`` section of ``report.json``."""
+    plan, stream = ex.plan, ex.stream
+    return {
         "cycle": plan.cycle,
         "samples": int(stream.n),
         "resampled": bool(stream.resampled),
         "extended_s": stream.extended,
         "formats": list(plan.formats),
-        "files": files,
+        "files": ex.files,
         "units": {k: Units.of(v).as_dict() for k, v in plan.units.items() if k in plan.formats},
-        "cartesian_axes": ([model.inputs[i] for i in plan.cartesian_axes]
+        "cartesian_axes": ([inputs[i] for i in plan.cartesian_axes]
                            if plan.cartesian_axes is not None else None),
         "frame": plan.frame.as_dict() if plan.frame is not None else None,
-        "limits": [c.as_dict() for c in checks],
-        "violations": [c.as_dict() for c in checks if not c.ok],
-        "notes": notes,
+        "limits": [c.as_dict() for c in ex.checks],
+        "violations": [c.as_dict() for c in ex.checks if not c.ok],
+        "notes": ex.notes,
     }
-    result.report = report
-    return result.export
 
 
-def export_files(result, compiled) -> dict[str, str]:
+def export_files(ex: ExportResult, inputs: tuple[str, ...], report: dict) -> dict[str, str]:
     """Render every requested format: file name -> text."""
-    ex: ExportResult | None = getattr(result, "export", None)
-    if ex is None:
-        return {}
-    from . import cam, csvfmt, jsonfmt, ros2, urscript
-
     plan, stream = ex.plan, ex.stream
-    model = compiled.problem.model
-    axes = list(model.inputs)
-    rep = result.report
+    axes = list(inputs)
+    rep = report
     meta = {"gltrack_version": rep["gltrack_version"], "spec": rep["spec"], "spec_sha256": rep["spec_sha256"]}
     comment = (f"generated by gltrack {meta['gltrack_version']} from spec {meta['spec']} "
                f"(sha256 {meta['spec_sha256']}), cycle {plan.cycle:g} s")

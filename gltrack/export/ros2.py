@@ -21,7 +21,7 @@ import json
 
 import numpy as np
 
-from ..writers import fmt
+from ..io.text import fmt
 
 __all__ = ["joint_trajectory_yaml", "multi_dof_trajectory_yaml", "yaml_float", "durations"]
 

@@ -27,6 +27,8 @@ setpoints.csv / JSON streams are ready for it) or split into shorter specs.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 __all__ = ["urscript_program", "pose_text", "DECIMALS"]
@@ -84,8 +86,6 @@ def parse_program(text: str) -> dict:
     Returns ``{"name", "start": pose(6), "poses": (N-1, 6), "servoj": [(t, lookahead, gain)],
     "movej": (a, v), "end": bool}``; raises ValueError on anything unexpected.
     """
-    import re
-
     num = r"-?\d+(?:\.\d+)?"
     pose = rf"p\[({num}(?:, {num}){{5}})\]"
     lines = text.rstrip("\n").split("\n")

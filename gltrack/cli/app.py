@@ -1,0 +1,204 @@
+"""Command-line interface: a thin layer over the library.
+
+``main()`` turns library errors into one-line messages and exit codes
+(:class:`gltrack.errors.ExitStatus`); commands do no error handling of their own.  The
+library behind each command (numpy, scipy, pydantic) is imported inside that command, so
+``gltrack --help`` and ``gltrack schema`` start without the numerics.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from .._version import __version__
+from ..constants import COMMAND_LINE, SOLVERS
+from ..errors import ExitStatus, GltrackError, OptionError, SpecError
+from .console import error_line
+from .verify_cmds import register as register_verify
+from .verify_cmds import verify_after_compile
+
+app = typer.Typer(
+    name="gltrack",
+    help="Batch trajectory compiler for optimal path tracking (Global Least Squares).",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+)
+
+_state = {"traceback": False}
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"gltrack {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: Annotated[Optional[bool], typer.Option("--version", callback=_version, is_eager=True,
+                                                    help="Print the version and exit.")] = None,
+    traceback: Annotated[bool, typer.Option("--traceback", help="Show the Python traceback on errors.")] = False,
+) -> None:
+    _state["traceback"] = traceback
+
+
+def describe_error(exc: GltrackError) -> str:
+    """The message of a library error as the command line shows it: an argument error
+    names its flag."""
+    if isinstance(exc, OptionError):
+        return f"{COMMAND_LINE}: --{exc.option.replace('_', '-')}: {exc.message}"
+    return str(exc)
+
+
+@app.command("compile")
+def compile_cmd(
+    specs: Annotated[list[Path], typer.Argument(help="Spec files (YAML).", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("out"),
+    solver: Annotated[Optional[str], typer.Option("--solver", help=f"{' or '.join(SOLVERS)} (default {SOLVERS[0]}).")] = None,
+    keep_going: Annotated[bool, typer.Option("--keep-going", "-k",
+                                             help="Compile the other specs after a bad one.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No summary table.")] = False,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Worker processes (0: one per CPU).")] = 1,
+    verify: Annotated[bool, typer.Option("--verify", help="Then run `gltrack verify` (default options) on each "
+                                         "folder written; a broken tolerance exits 1.")] = False,
+    memory_budget: Annotated[Optional[str], typer.Option(
+        "--memory-budget", help="Refuse a spec whose solve would need more memory than this, before "
+        "allocating (e.g. 2GiB, 512MiB; default $GLTRACK_MEMORY_BUDGET or 8GiB).")] = None,
+) -> None:
+    """Compile each SPEC into OUT/<name>/: setpoints, predicted trajectory and limit report.
+
+    Exit 0: all compiled within limits; 1: compiled, but a limit is violated; 2: invalid
+    input or output folder; 3: the numerical solve failed.  With several specs the exit
+    status is the worst of them.
+    """
+    from ..spec.build import resolve_memory_budget  # the library, only when a command runs
+    from .batch import default_jobs, run_batch
+
+    if solver is not None and solver not in SOLVERS:
+        raise SpecError(f"--solver must be {' or '.join(repr(s) for s in SOLVERS)}, got {solver!r}", file=COMMAND_LINE)
+    if jobs < 0:
+        raise SpecError(f"--jobs must be >= 0, got {jobs}", file=COMMAND_LINE)
+    budget = resolve_memory_budget(memory_budget)  # a bad value is exit 2 before any spec is read
+    if _state["traceback"]:
+        jobs = 1  # errors are raised in this process, with their traceback
+    outcomes, worst = run_batch(specs, out, solver, keep_going=keep_going, jobs=jobs or default_jobs(),
+                                quiet=quiet, raise_errors=_state["traceback"], echo=error_line,
+                                memory_budget=budget)
+    if verify:
+        for o in outcomes:
+            if o.data is not None:
+                o.status = max(o.status, int(verify_after_compile(Path(out) / o.data[0].name, quiet)))
+                worst = max(worst, o.status)
+    if not quiet:
+        _summary([o.row for o in outcomes])
+    raise typer.Exit(int(worst))
+
+
+def _summary(rows) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="gltrack compile", show_lines=False)
+    for col, just in (("spec", "left"), ("n", "right"), ("rms err", "right"), ("max err", "right"),
+                      ("peak vel / limit", "right"), ("peak acc / limit", "right"), ("time [s]", "right"),
+                      ("status", "left")):
+        table.add_column(col, justify=just)
+    for path, data, status in rows:
+        if data is None:
+            table.add_row(path, "-", "-", "-", "-", "-", "-", "[red]ERROR[/red]")
+            continue
+        compiled, result, elapsed = data
+        cells = []
+        for q in ("velocity", "acceleration"):
+            checks = [c for c in result.limits if c.quantity == q]
+            worst = max(checks, key=lambda c: c.peak / c.limit if c.limit else 0.0)
+            peak = max(c.peak for c in checks)
+            cells.append(f"{peak:.4g} / {worst.limit:.4g}" if worst.limit else f"{peak:.4g} / -")
+        m = result.metrics
+        table.add_row(compiled.name, str(result.report["n"]), f"{m['rms_error']:.3e}", f"{m['max_error']:.3e}",
+                      cells[0], cells[1], f"{elapsed:.3f}",
+                      "[green]OK[/green]" if status == ExitStatus.OK else "[red]FAIL[/red]")
+    Console(stderr=False, highlight=False, width=None if sys.stdout.isatty() else 140).print(table)
+
+
+@app.command("schema")
+def schema_cmd() -> None:
+    """Print the JSON Schema of the spec format (for editors)."""
+    import json
+
+    from ..spec.schema import json_schema
+
+    typer.echo(json.dumps(json_schema(), indent=2))
+
+
+@app.command("check")
+def check_cmd(
+    folders: Annotated[list[Path], typer.Argument(help="Output folders OUT/<name>.", show_default=False)],
+    fd_tol: Annotated[float, typer.Option("--fd-tol", help="Relative excess over a limit allowed for the "
+                                          "central differences of the positions.")] = 0.01,
+) -> None:
+    """Deployment gate: re-check written setpoints against the limits of the spec in the folder.
+
+    Independent of the solver: the written velocity/acceleration columns and central
+    differences of the written positions, per axis (or the norm with norm: true).  One line
+    per violation on stdout.  Exit 0: within limits; 1: a limit is violated; 2: a folder is
+    missing or corrupt.
+    """
+    from ..verify.gate import check_folder
+
+    if not (0 <= fd_tol < 1):
+        raise SpecError(f"--fd-tol must be in [0, 1), got {fd_tol!r}", file=COMMAND_LINE)
+    worst = ExitStatus.OK
+    for folder in folders:
+        rep = check_folder(folder, fd_tol=fd_tol)
+        if rep.ok:
+            typer.echo(rep.summary())
+            continue
+        worst = max(worst, ExitStatus.LIMIT_VIOLATED)
+        for v in rep.violations:
+            typer.echo(v.line(rep.folder))
+    raise typer.Exit(int(worst))
+
+
+register_verify(app, _state, describe_error)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: run the app, map errors to exit codes, never show a traceback for a
+    user mistake (unless --traceback)."""
+    try:
+        rv = app(args=argv, standalone_mode=False)
+        return int(rv) if isinstance(rv, int) else 0
+    except SystemExit as exc:  # typer.Exit in standalone_mode=False returns; keep for safety
+        return int(exc.code or 0)
+    except GltrackError as exc:
+        if _state["traceback"]:
+            raise
+        error_line(describe_error(exc))
+        return int(exc.exit_status)
+    except KeyboardInterrupt:
+        error_line("interrupted")
+        return 130
+    except Exception as exc:  # click usage errors and friends
+        # typer >= 0.2x vendors click (typer._click) and may come without click itself, so
+        # usage errors are recognised by their interface, not their class
+        if callable(getattr(exc, "show", None)) and isinstance(getattr(exc, "exit_code", None), int):
+            exc.show()
+            return int(exc.exit_code)
+        if type(exc).__name__ == "Abort":
+            error_line("aborted")
+            return 130
+        if _state["traceback"]:
+            raise
+        error_line(f"internal error: {type(exc).__name__}: {exc} (run with --traceback for details)")
+        return int(ExitStatus.SOLVE_FAILED)
+
+
+def run() -> None:
+    code = main()
+    sys.exit(code)

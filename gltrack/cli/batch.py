@@ -1,0 +1,115 @@
+"""Batch compiles for the CLI: many specs, optionally in worker processes, reported in input order.
+
+``compile_one`` does the whole job for one spec (load, solve, write) and returns a small,
+picklable :class:`Outcome`; ``run_batch`` runs it in-process (``jobs == 1``) or in a
+``ProcessPoolExecutor`` (``jobs > 1``), prints each spec's messages on stderr in input order
+as soon as everything before it has finished, and shows a rich progress bar on stderr when
+that is a terminal and the batch is long (never in ``--quiet`` or non-terminal use).
+
+Without ``keep_going`` the batch stops at the first spec that cannot be compiled (a bad
+spec, a failed solve): specs not yet started are not compiled; with ``--jobs`` the ones
+already running finish and are reported.  A limit violation is not a stop: its files are
+written.  The exit status is the worst of all specs.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Callable
+
+from ..compile.batch import Outcome, compile_one
+from ..errors import ExitStatus
+from .console import error_line
+
+__all__ = ["run_batch", "default_jobs", "PROGRESS_MIN_SPECS"]
+
+#: show the progress bar from this many specs on (and only on a terminal)
+PROGRESS_MIN_SPECS = 4
+
+
+def _stops(o: Outcome) -> bool:
+    return o.status >= ExitStatus.INVALID_INPUT
+
+
+def run_batch(specs: list[Path], out: Path, solver: str | None, *, keep_going: bool = False, jobs: int = 1,
+              quiet: bool = False, raise_errors: bool = False,
+              echo: Callable[[str], None] | None = None,
+              memory_budget: int | None = None) -> tuple[list[Outcome], int]:
+    """Compile ``specs``; return the outcomes (input order, compiled ones only) and the worst status."""
+    echo = echo or error_line
+    n = len(specs)
+    jobs = max(1, min(jobs, n)) if n else 1
+    progress = None
+    if not quiet and n >= PROGRESS_MIN_SPECS and sys.stderr.isatty():
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        progress = Progress(TextColumn("compiling"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                            TextColumn("{task.description}"), console=Console(stderr=True), transient=True)
+    done: dict[int, Outcome] = {}
+    printed = [0]
+
+    def say(msg: str) -> None:
+        if progress is not None:
+            progress.console.print(error_line(msg, write=False).rstrip("\n"), markup=False, highlight=False,
+                                   soft_wrap=True)
+        else:
+            echo(msg)
+
+    def flush(final: bool = False) -> None:
+        # print messages in input order, as far as the outcomes are known
+        while printed[0] < n and (printed[0] in done or final):
+            o = done.get(printed[0])
+            if o is not None:
+                for m in o.messages:
+                    say(m)
+            printed[0] += 1
+
+    task = None
+    if progress is not None:
+        progress.start()
+        task = progress.add_task("", total=n)
+    try:
+        if jobs == 1:
+            for i, path in enumerate(specs):
+                o = compile_one(path, out, solver, raise_errors, memory_budget)
+                done[i] = o
+                if task is not None:
+                    progress.update(task, advance=1, description=str(path))
+                flush()
+                if _stops(o) and not keep_going:
+                    break
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                futs = {pool.submit(compile_one, path, out, solver, False, memory_budget): i for i, path in enumerate(specs)}
+                pending = set(futs)
+                stop = False
+                while pending:
+                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for f in finished:
+                        if f.cancelled():
+                            continue
+                        i = futs[f]
+                        o = f.result()
+                        done[i] = o
+                        if task is not None:
+                            progress.update(task, advance=1, description=str(specs[i]))
+                        if _stops(o) and not keep_going and not stop:
+                            stop = True
+                            for g in pending:
+                                g.cancel()
+                    flush()
+        flush(final=True)
+    finally:
+        if progress is not None:
+            progress.stop()
+    outcomes = [done[i] for i in sorted(done)]
+    worst = max((o.status for o in outcomes), default=int(ExitStatus.OK))
+    return outcomes, worst
+
+
+def default_jobs() -> int:
+    return os.cpu_count() or 1

@@ -1,0 +1,3 @@
+"""Compiling a spec: the orchestration (:mod:`.compiler`), the one writer of ``report.json``
+(:mod:`.report`), the standard output files (:mod:`.outputs`) and one spec from file to
+folder (:mod:`.batch`)."""

@@ -1,0 +1,76 @@
+"""One spec, start to end: load, compile, write; errors become a small picklable
+:class:`Outcome` (what a worker process sends back).  The batch around it, with its
+ordering of messages and its progress bar, is the CLI's (:mod:`gltrack.cli.batch`)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import ExitStatus, GltrackError
+from ..limits.checks import LimitCheck
+from ..spec.build import load_spec
+from .compiler import compile_problem
+from .outputs import write_outputs
+
+__all__ = ["Outcome", "compile_one", "violation_message"]
+
+
+@dataclass
+class BriefCompiled:
+    name: str
+
+
+@dataclass
+class BriefResult:
+    """What the summary table needs of a CompileResult (small, picklable)."""
+
+    limits: list
+    metrics: dict
+    report: dict
+
+
+@dataclass
+class Outcome:
+    path: str
+    status: int
+    messages: list[str] = field(default_factory=list)  # one-line stderr messages
+    data: tuple | None = None  # (BriefCompiled, BriefResult, elapsed) when compiled
+
+    @property
+    def row(self) -> tuple:
+        return (self.path, self.data, ExitStatus(self.status))
+
+
+def violation_message(path: str, c: LimitCheck) -> str:
+    where = f" on the {c.cycle:g} s controller stream" if getattr(c, "cycle", 0.0) else ""
+    return f"{path}: limit violated: {c.describe()}{where}"
+
+
+def compile_one(path: str | Path, out: str | Path, solver: str | None, raise_errors: bool = False,
+                memory_budget: int | None = None) -> Outcome:
+    """Load, compile and write one spec; errors become an Outcome (unless ``raise_errors``)."""
+    t0 = time.perf_counter()
+    try:
+        compiled = load_spec(path, solver=solver, memory_budget=memory_budget)
+        result = compile_problem(compiled)
+        write_outputs(result, compiled, Path(out))
+    except GltrackError as exc:
+        if raise_errors:
+            raise
+        msg = str(exc)
+        if exc.exit_status != ExitStatus.INVALID_INPUT and not msg.startswith(str(path)):
+            # a solve that failed or limits that cannot be met: say which spec (spec and output
+            # errors name their file or folder themselves)
+            msg = f"{path}: {msg}"
+        return Outcome(str(path), int(exc.exit_status), [msg])
+    except Exception as exc:  # noqa: BLE001 - one line per spec, the batch goes on
+        if raise_errors:
+            raise
+        return Outcome(str(path), int(ExitStatus.SOLVE_FAILED),
+                       [f"{path}: internal error: {type(exc).__name__}: {exc} (run with --traceback for details)"])
+    status = ExitStatus.OK if result.ok else ExitStatus.LIMIT_VIOLATED
+    msgs = [violation_message(str(path), c) for c in result.limits if not c.ok]
+    brief = BriefResult(list(result.limits), dict(result.metrics), {"n": result.report["n"]})
+    return Outcome(str(path), int(status), msgs, (BriefCompiled(compiled.name), brief, time.perf_counter() - t0))

@@ -1,0 +1,56 @@
+"""Compile a spec: solve, derive the setpoints, check limits, compute metrics.
+
+Pure: a :class:`~gltrack.spec.build.CompiledSpec` in, a :class:`CompileResult` out, no file I/O.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..constants import ERROR_ESTIMATE_MAX_N
+from ..export.pipeline import prepare_export
+from ..gls.driver import accept, accept_discretisation
+from ..gls.problem import Solution, TrackingProblem
+from ..limits.solve import solve_for_limits
+from ..spec.build import CompiledSpec
+from .report import build_report
+from .result import CompileResult
+
+__all__ = ["compile_problem", "tracking_metrics"]
+
+
+def tracking_metrics(problem: TrackingProblem, sol: Solution) -> dict[str, float]:
+    model = problem.model
+    err = sol.x @ model.C.T - problem.reference.xi
+    e = np.linalg.norm(err, axis=1)
+    metrics = {"rms_error": float(np.sqrt(np.mean(e**2))), "max_error": float(e.max()),
+               "max_error_t": float(sol.t[int(np.argmax(e))])}
+    if model.kind == "crane2d":
+        length = model.params["length"]
+        load = sol.x[:, [0, 2]]
+        offset = np.linalg.norm(load - sol.u, axis=1)
+        tilt = np.degrees(np.arcsin(np.minimum(offset / length, 1.0)))
+        metrics["max_tilt_deg"] = float(tilt.max())
+    return metrics
+
+
+
+def compile_problem(compiled: CompiledSpec) -> CompileResult:
+    """Solve a :class:`~gltrack.spec.build.CompiledSpec` and derive everything the writers need."""
+    problem, sol, limits, extra = solve_for_limits(compiled)  # given weights, weights: auto or hard
+    accept(sol)
+    want = compiled.spec.error_estimate
+    if want is None:  # default: on, except for long programs (the second solve doubles the time)
+        want = problem.reference.n <= ERROR_ESTIMATE_MAX_N
+    if want and "hard" not in extra:
+        accept_discretisation(problem, sol, compiled.solver)
+    axes = problem.model.inputs
+    metrics = tracking_metrics(problem, sol)
+    setpoints = {ax: np.column_stack([sol.du[o][:, j] for o in range(4)]) for j, ax in enumerate(axes)}
+    # the export block: resample to the controller cycle, check the limits on the stream
+    export = prepare_export(compiled.spec, problem, sol)
+    if export is not None:
+        limits = limits + export.grid_checks
+    res = CompileResult(compiled.name, sol, setpoints, limits, metrics, dict(sol.residuals), export=export)
+    res.report = build_report(compiled, problem, res, extra)
+    return res

@@ -1,0 +1,97 @@
+"""The standard files of a compiled spec (``setpoints.csv``, ``trajectory.csv``,
+``setpoints.json``, ``report.json``, ``spec.yaml``, and the export block's formats), written
+as one atomic set (:func:`gltrack.io.atomic.atomic_output_dir`)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..export.pipeline import export_files
+from ..gls.problem import TrackingProblem
+from ..io.atomic import atomic_output_dir
+from ..io.text import csv_text, json_dumps
+
+if TYPE_CHECKING:
+    from ..spec.build import CompiledSpec
+    from .result import CompileResult
+
+__all__ = ["output_files", "write_outputs", "default_units"]
+
+
+def setpoints_csv(result: CompileResult) -> str:
+    sol = result.solution
+    n = len(sol.t)
+    k = np.arange(n)
+    header = ["k", "t"]
+    cols = [k, _times(k, result.report["dt"])]
+    for ax, arr in result.setpoints.items():
+        header += [ax, f"{ax}_vel", f"{ax}_acc"]
+        cols += [arr[:, 0], arr[:, 1], arr[:, 2]]
+    return csv_text(header, cols)
+
+
+def trajectory_csv(result: CompileResult, problem: TrackingProblem) -> str:
+    sol = result.solution
+    n = len(sol.t)
+    k = np.arange(n)
+    header = ["k", "t"] + [f"ref_{o}" for o in problem.model.outputs] + list(problem.model.states)
+    cols = [k, _times(k, result.report["dt"])]
+    cols += [problem.reference.xi[:, j] for j in range(problem.model.r)]
+    cols += [sol.x[:, j] for j in range(problem.model.p)]
+    return csv_text(header, cols)
+
+
+def _times(k: np.ndarray, dt: float) -> np.ndarray:
+    """``t_k = k dt`` rounded to 1e-12 s, so 0.07 reads 0.07 and not 0.07000000000000001."""
+    return np.round(k * dt, 12)
+
+
+def setpoints_json(result: CompileResult, problem: TrackingProblem, units: dict[str, str]) -> str:
+    rep = result.report
+    n = len(result.solution.t)
+    doc = {
+        "schema": "gltrack.setpoints/1",
+        "gltrack_version": rep["gltrack_version"],
+        "spec": rep["spec"],
+        "spec_sha256": rep["spec_sha256"],
+        "dt": rep["dt"],
+        "n": n,
+        "axes": list(result.setpoints),
+        "units": units,
+        "limits": [c for c in rep["limits"] if c["quantity"] in ("velocity", "acceleration", "jerk")],
+        "t": _times(np.arange(n), rep["dt"]).tolist(),
+        "setpoints": {ax: {"position": arr[:, 0].tolist(), "velocity": arr[:, 1].tolist(),
+                           "acceleration": arr[:, 2].tolist()}
+                      for ax, arr in result.setpoints.items()},
+    }
+    return json.dumps(doc, allow_nan=False) + "\n"
+
+
+def default_units(problem: TrackingProblem) -> dict[str, str]:
+    base = "m" if problem.model.kind == "crane2d" else "SI"
+    return {"t": "s", "position": base, "velocity": f"{base}/s", "acceleration": f"{base}/s^2"} \
+        if base == "m" else {"t": "s", "position": "SI", "velocity": "SI/s", "acceleration": "SI/s^2"}
+
+
+def output_files(result: CompileResult, compiled: CompiledSpec) -> dict[str, str | bytes]:
+    problem = compiled.problem
+    files = {
+        "setpoints.csv": setpoints_csv(result),
+        "trajectory.csv": trajectory_csv(result, problem),
+        "setpoints.json": setpoints_json(result, problem, default_units(problem)),
+        "report.json": json_dumps(result.report),
+        # the exact spec, so `gltrack check/verify OUT/<name>` need nothing else
+        "spec.yaml": compiled.raw,
+    }
+    if result.export is not None:  # the spec's export block: cycle, units, formats
+        files.update(export_files(result.export, problem.model.inputs, result.report))
+    return files
+
+
+def write_outputs(result: CompileResult, compiled: CompiledSpec, out: Path) -> Path:
+    """Write the standard files of one compiled spec into ``out/<name>/``."""
+    return atomic_output_dir(out, compiled.name, output_files(result, compiled))

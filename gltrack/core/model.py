@@ -1,0 +1,155 @@
+"""Linear machine models and the paper's augmented optimal-tracking system.
+
+Pure math: arrays in, arrays out.  Shapes: ``A (p, p)``, ``B (p, q)``, ``C (r, p)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import IllPosedError
+
+__all__ = [
+    "LinearModel",
+    "crane2d",
+    "augmented_system",
+    "AugmentedLayout",
+    "rest_state",
+]
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """``x' = A x + B u``, tracked outputs ``y = C x``, with names for every signal."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    kind: str = "linear"
+    params: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def p(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def q(self) -> int:
+        return self.B.shape[1]
+
+    @property
+    def r(self) -> int:
+        return self.C.shape[0]
+
+
+def crane2d(length: float, mass: float, damping: float = 0.0, gravity: float = 9.81) -> LinearModel:
+    """The paper's overhead crane, eq. (5): load (xL, yL) on a rope of ``length`` below the
+    trolley (xT, yT), small-angle linearisation, viscous damping ``damping`` (kg/s)."""
+    w2 = gravity / length
+    d = damping / mass
+    A = np.array([[0, 1, 0, 0], [-w2, -d, 0, 0], [0, 0, 0, 1], [0, 0, -w2, -d]], dtype=float)
+    B = np.array([[0, 0], [w2, 0], [0, 0], [0, w2]], dtype=float)
+    C = np.array([[1, 0, 0, 0], [0, 0, 1, 0]], dtype=float)
+    params = {"length": length, "mass": mass, "damping": damping, "gravity": gravity}
+    return LinearModel(A, B, C, ("xL", "vxL", "yL", "vyL"), ("xT", "yT"), ("xL", "yL"), "crane2d", params)
+
+
+@dataclass(frozen=True)
+class AugmentedLayout:
+    """Where each signal sits in the augmented vector ``gamma`` (paper eq. 14).
+
+    ``gamma = [x (p), lambda (p), u, u', ..., u^(2m-1) (q each)]`` where ``m`` is the
+    highest penalised derivative order (m = 2 in the paper: u, u', u'', u''').
+    """
+
+    p: int
+    q: int
+    m: int
+
+    @property
+    def size(self) -> int:
+        return 2 * self.p + 2 * self.m * self.q
+
+    @property
+    def x(self) -> slice:
+        return slice(0, self.p)
+
+    @property
+    def lam(self) -> slice:
+        return slice(self.p, 2 * self.p)
+
+    def u(self, order: int = 0) -> slice:
+        """Slice of the ``order``-th derivative of the input (0 <= order < 2m)."""
+        if not 0 <= order < 2 * self.m:
+            raise IndexError(order)
+        start = 2 * self.p + order * self.q
+        return slice(start, start + self.q)
+
+
+def augmented_system(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, mus: tuple[float, ...]
+) -> tuple[np.ndarray, np.ndarray, AugmentedLayout]:
+    """Euler-Lagrange system ``gamma' = M gamma + N xi`` of the tracking problem
+
+        min 1/2 int |C x - xi|^2 + sum_j mu_j^2/2 int |u^(j)|^2,  x' = A x + B u,
+
+    with ``mus = (mu1, mu2, ...)`` the weights of derivative orders 1, 2, ... (the paper:
+    ``(mu1, mu2)``, eq. 12).  The highest weight must be positive.  Returns ``M (s, s)``,
+    ``N (s, r)`` and the layout of ``gamma``.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    C = np.asarray(C, dtype=float)
+    p, q = B.shape
+    r = C.shape[0]
+    m = len(mus)
+    if m < 1 or not mus[-1] > 0:
+        raise IllPosedError(
+            "the highest derivative weight must be positive (mu%d = %r): without it the "
+            "optimal input is not unique" % (m, mus[-1] if mus else None)
+        )
+    lay = AugmentedLayout(p, q, m)
+    s = lay.size
+    M = np.zeros((s, s))
+    N = np.zeros((s, r))
+    M[lay.x, lay.x] = A
+    M[lay.x, lay.u(0)] = B
+    M[lay.lam, lay.x] = -C.T @ C
+    M[lay.lam, lay.lam] = -A.T
+    N[lay.lam, :] = C.T
+    eye = np.eye(q)
+    for k in range(2 * m - 1):
+        M[lay.u(k), lay.u(k + 1)] = eye
+    # Euler-Lagrange for u:  B^T lam + sum_j (-1)^j mu_j^2 u^(2j) = 0, solved for u^(2m).
+    top = lay.u(2 * m - 1)
+    sign = (-1) ** m
+    scale = 1.0 / mus[-1] ** 2
+    M[top, lay.lam] = -sign * scale * B.T
+    for j in range(1, m):
+        mu = mus[j - 1]
+        if mu:
+            M[top, lay.u(2 * j)] = -sign * scale * (-1) ** j * mu**2 * eye
+    return M, N, lay
+
+
+def rest_state(model: LinearModel, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Equilibrium ``(x, u)`` with ``A x + B u = 0`` and ``C x = y``.
+
+    Where the equilibrium is not unique (more inputs than outputs), the minimum-norm one;
+    where none exists, :class:`IllPosedError`.
+    """
+    p, q, r = model.p, model.q, model.r
+    K = np.block([[model.A, model.B], [model.C, np.zeros((r, q))]])
+    rhs = np.concatenate([np.zeros(p), np.asarray(y, dtype=float)])
+    sol, *_ = np.linalg.lstsq(K, rhs, rcond=None)
+    scale = max(1.0, float(np.abs(rhs).max()))
+    if np.abs(K @ sol - rhs).max() > 1e-9 * scale:
+        raise IllPosedError(
+            f"the tracked outputs cannot be held at rest at {np.asarray(y).tolist()}: "
+            "no equilibrium A x + B u = 0 with C x = waypoint"
+        )
+    return sol[:p], sol[p:]

@@ -1,0 +1,570 @@
+"""Structure-exploiting solver: the GLS system as a banded matrix, factored in O(n).
+
+The system solved is exactly the one :func:`gltrack.gls.sparse.assemble` builds: the collocation
+rows ``G`` (with the boundary conditions in place of the rows they replace) and the
+constraints ``E``.  ``[G; E]`` is square and nonsingular for a well-posed problem, so the
+constrained least-squares problem has zero residual and its solution is the solution of
+the square system; the generic path finds it through the augmented optimality system, this
+one solves the square system directly.
+
+Structure.  Unknowns are time-major (``w = 2p + q`` values per sample), and the row of the
+equation for signal ``s`` at sample ``k`` is put at position ``k w + s``: every row differentiates
+its *own* signal over the stencil window, and couples to the other signals only at its own
+sample, so with the centred stencil (``half = support // 2`` samples either side) the matrix
+has lower and upper bandwidth ``bw = half * w``.  Only the first and last ``half`` samples
+(one-sided stencils, and the boundary conditions placed at the samples of the rows they
+replace) reach ``2 bw`` away.  The interior rows are the same for every sample (LTI model,
+uniform grid), so the band is built by tiling one ``w``-row template.
+
+Factorisation.  LAPACK's banded LU with partial pivoting (``dgbtrf``), applied to the band
+in chunks of samples: a chunk holds the ``bw`` rows left over by the previous chunk and the
+new rows of its samples; ``dgbtrf`` of that ``m x (m + bw)`` band eliminates the chunk's
+columns exactly as a factorisation of the whole matrix would (every row that has an entry
+in them is present), then continues into ``bw`` columns it cannot finish; that last part
+is undone (``P^-1 L22 U22``) to recover the left-over rows, which an orthogonal
+transformation (a QL factorisation of their right half) makes fit the band of the next
+chunk without widening it.  Only the chunk's upper factor (``kl + ku + 1`` values per row)
+and its transformed right-hand side are kept for the back substitution.  The first and
+last chunks are factored with the wider band their corner rows need.
+
+Memory.  The upper factor costs ``(2 bw + 1)`` doubles per unknown; where that exceeds
+``STORE_BUDGET`` bytes, only the last chunks keep it and the others are factored again from
+a checkpoint (their ``bw`` left-over rows) during the back substitution, so memory stays
+bounded while time is at most about twice the factorisation.  Time and memory are linear
+in ``n``.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import lapack
+
+from ..constants import BANDED_STORE_ENV
+from ..errors import IllPosedError, SolveError
+from .discretise import input_equation_coeffs, kink_corrections, rest_conditions, stencil_tables
+from .problem import TrackingProblem
+
+__all__ = ["solve_banded", "solve_banded_system", "BandedSystem", "banded_system", "STORE_BUDGET",
+           "CHUNK_SAMPLES"]
+
+#: bytes of upper factors kept for the back substitution before chunks are recomputed
+STORE_BUDGET = int(float(os.environ.get(BANDED_STORE_ENV, "1024")) * 2**20)
+#: the factors of solves up to this size stay allocated per thread for the next solve
+POOL_BYTES = int(float(os.environ.get("GLTRACK_BANDED_POOL_MB", "256")) * 2**20)
+#: samples per chunk (the last chunk takes the remainder)
+CHUNK_SAMPLES = 512
+#: one step of iterative refinement where the normwise backward error exceeds this
+REFINE_ABOVE = 1e-14
+#: smallest lower bandwidth handed to dgbtrf (its blocked code needs kl > 32)
+KL_MIN = 33
+#: a pivot below this (rows have unit norm, columns unit RMS) means the system is singular
+PIVOT_TOL = 1e-13
+
+
+@dataclass
+class BandedSystem:
+    """The scaled square system ``K y = f`` (``z = col_scale * y``) in band form.
+
+    Rows are described per sample: ``interior`` (``w, 2 bw + 1``) holds the scaled
+    row-band template of an interior sample (entry ``[r, bw + o]`` multiplies unknown
+    ``P + o`` of the row at position ``P = k w + r``) and ``window`` the same rows acting on
+    the stencil window ``y[(k - half) w : (k + half + 1) w]``; ``special`` maps each sample
+    whose rows differ (one-sided stencils, boundary conditions) to its own
+    ``(w, 4 bw + 1)`` row band (offsets ``-2 bw .. 2 bw``).
+    """
+
+    n: int
+    w: int
+    bw: int
+    support: int
+    interior: np.ndarray
+    window: np.ndarray
+    special: dict[int, np.ndarray]
+    f: np.ndarray  # (n w,) scaled right-hand side, row positions
+    col_scale: np.ndarray  # (w,) per signal
+
+    def has_special(self, lo: int, hi: int) -> bool:
+        """Whether any row at positions ``lo .. hi-1`` belongs to a special sample."""
+        k_lo, k_hi = lo // self.w, (hi - 1) // self.w
+        return any(k_lo <= k <= k_hi for k in self.special)
+
+    def band(self, a: int, npend: int, m: int, ncol: int, kl: int, ku: int,
+             out: np.ndarray | None = None) -> np.ndarray:
+        """LAPACK band storage (``2 kl + ku + 1, ncol``, Fortran order) of the rows at
+        positions ``a + npend .. a + m - 1`` (local rows ``npend .. m-1``) on the unknowns
+        ``a .. a + ncol - 1``; local rows ``0 .. npend-1`` are left empty."""
+        w, bw = self.w, self.bw
+        L = 2 * kl + ku + 1
+        offs = np.arange(-bw, bw + 1)
+        # tile of w columns: ab[kl + ku - o, j] = interior[(j - o) % w, bw + o]
+        tile = np.zeros((w, L))
+        jj = np.arange(w)
+        for o in offs:
+            tile[jj, kl + ku - o] = self.interior[(jj - o) % w, bw + o]
+        if out is None:
+            out = np.empty((L, ncol), order="F")
+        ab = out
+        abT = ab.T  # (ncol, L), C order
+        abT.reshape(ncol // w, w, L)[:] = tile[None]
+        # rows outside local [npend, m): clear their interior entries
+        for o in offs:
+            r = kl + ku - o
+            lo, hi = o, npend + o  # columns j = i + o for i < npend
+            if hi > 0:
+                abT[max(lo, 0):min(hi, ncol), r] = 0.0
+            lo = m + o
+            if lo < ncol:
+                abT[max(lo, 0):, r] = 0.0
+        # special samples whose rows fall in the chunk
+        k_lo, k_hi = (a + npend) // w, (a + m - 1) // w
+        for k, blk in self.special.items():
+            if k < k_lo or k > k_hi:
+                continue
+            r0, r1 = max(k * w, a + npend), min((k + 1) * w, a + m)
+            _put_rows(ab, kl, ku, r0 - a, blk[r0 - k * w:r1 - k * w], -2 * bw, ncol, clear=True)
+        return ab
+
+    def norm_inf(self) -> float:
+        """``max_i sum_j |K_ij|``."""
+        rows = [np.abs(self.interior).sum(axis=1).max()]
+        rows += [np.abs(b).sum(axis=1).max() for b in self.special.values()]
+        return float(max(rows))
+
+    def matvec(self, y: np.ndarray) -> np.ndarray:
+        """``K y``."""
+        n, w, S = self.n, self.w, self.support
+        half = S // 2
+        N = n * w
+        out = np.empty((n, w))
+        win = np.lib.stride_tricks.sliding_window_view(y, S * w)[::w]
+        out[half:n - half] = win @ self.window.T
+        for k, blk in self.special.items():
+            P = np.arange(k * w, (k + 1) * w)
+            cols = P[:, None] + np.arange(-2 * self.bw, 2 * self.bw + 1)[None, :]
+            valid = (cols >= 0) & (cols < N)
+            out[k] = np.sum(np.where(valid, blk * y[np.clip(cols, 0, N - 1)], 0.0), axis=1)
+        return out.ravel()
+
+
+def _put_rows(ab, kl, ku, i0, rows, o_lo, ncol, clear=False):
+    """Write row-band ``rows`` (entry ``[t, u]`` at offset ``o_lo + u``) as local rows
+    ``i0, i0+1, ...`` into the LAPACK band ``ab``; with ``clear``, first zero those rows'
+    entries in the whole ``-kl .. ku`` range."""
+    nr = rows.shape[0]
+    i = i0 + np.arange(nr)[:, None]
+    if clear:
+        o = np.arange(-kl, ku + 1)[None, :]
+        j = i + o
+        ok = (j >= 0) & (j < ncol)
+        ab[np.broadcast_to(kl + ku - o, j.shape)[ok], j[ok]] = 0.0
+    o = o_lo + np.arange(rows.shape[1])[None, :]
+    j = i + o
+    nz = rows != 0.0
+    ok = nz & (j >= 0) & (j < ncol) & (o >= -kl) & (o <= ku)
+    if np.count_nonzero(ok) != np.count_nonzero(nz):  # pragma: no cover
+        raise AssertionError("an entry falls outside the chunk band")
+    ab[np.broadcast_to(kl + ku - o, j.shape)[ok], j[ok]] = rows[ok]
+
+
+def _row_blocks(problem: TrackingProblem):
+    """Unscaled row blocks of the system, per distinct sample.
+
+    Returns ``(blocks, rhs_fix)`` where ``blocks[k]`` (``w x support*w``) holds the rows of
+    sample ``k`` acting on the window ``z[st_k : st_k + support]`` (flattened time-major),
+    for ``k`` in the special samples and ``k = None`` for the interior template, and
+    ``rhs_fix`` maps ``(k, r)`` to the right-hand side of a boundary-condition row.
+    ``is_bc[k]`` marks the rows of sample ``k`` that are boundary conditions (not ``G``).
+    """
+    model, ref = problem.model, problem.reference
+    A, B, C = model.A, model.B, model.C
+    p, q = model.p, model.q
+    n, dt, S = ref.n, ref.dt, problem.support
+    m = problem.m
+    half = S // 2
+    w = 2 * p + q
+    coeffs = input_equation_coeffs(problem.mus)
+    sgn = (-1) ** m
+    tables = stencil_tables(S, dt, m)
+    CtC = C.T @ C
+
+    def block(k: int | None) -> np.ndarray:
+        st = half if k is None else min(max(k - half, 0), n - S)
+        kk = half if k is None else k
+        pos = kk - st if k is not None else half
+        blk = np.zeros((w, S, w))
+        d1 = tables[1][pos]
+        for i in range(p):
+            blk[i, :, i] += d1
+            blk[i, pos, :p] -= A[i]
+            blk[i, pos, 2 * p:] -= B[i]
+            blk[p + i, :, p + i] += d1
+            blk[p + i, pos, :p] += CtC[i]
+            blk[p + i, pos, p:2 * p] += A[:, i]
+        du = np.zeros(S)
+        for order in range(2 * m + 1):
+            if coeffs[order] == 0.0:
+                continue
+            if order == 0:
+                e0 = np.zeros(S)
+                e0[pos] = 1.0
+                du = du + coeffs[0] * e0
+            else:
+                du = du + coeffs[order] * tables[order][pos]
+        for i in range(q):
+            blk[2 * p + i, :, 2 * p + i] += du
+            blk[2 * p + i, pos, p:2 * p] += sgn * B[:, i]
+        return blk
+
+    rc = rest_conditions(problem)
+    x0, u0, xf, uf = rc.x0, rc.u0, rc.xf, rc.uf
+    specials = sorted(set(range(0, half + 1)) | set(range(n - 1 - half, n)))
+    blocks: dict = {None: block(None)}
+    is_bc: dict[int, np.ndarray] = {}
+    rhs_fix: dict[tuple[int, int], float] = {}
+    for k in specials:
+        blk = block(k)
+        bc = np.zeros(w, dtype=bool)
+        st = min(max(k - half, 0), n - S)
+        pos = k - st
+        if k in (0, n - 1):  # x at rest
+            xv = x0 if k == 0 else xf
+            for i in range(p):
+                blk[i] = 0.0
+                blk[i, pos, i] = 1.0
+                bc[i] = True
+                rhs_fix[(k, i)] = xv[i]
+        for side, kb, uv, row_of in ((0, 0, u0, 0), (1, n - 1, uf, S - 1)):
+            order = k - kb if side == 0 else kb - k
+            if not (order == 0 or order in rc.orders):
+                continue
+            for i in range(q):
+                r = 2 * p + i
+                blk[r] = 0.0
+                if order == 0:
+                    blk[r, pos, r] = 1.0
+                    rhs_fix[(k, r)] = uv[i]
+                else:  # D_order u at the end sample = 0 (window of that sample == this one)
+                    blk[r, :, r] = tables[order][row_of]
+                    rhs_fix[(k, r)] = 0.0
+                bc[r] = True
+        blocks[k] = blk
+        is_bc[k] = bc
+    return blocks, is_bc, rhs_fix, (x0, u0, xf, uf)
+
+
+def banded_system(problem: TrackingProblem) -> BandedSystem:
+    """The scaled square system in band form (same rows, weights and scaling as
+    :func:`gltrack.gls.sparse.assemble` and :func:`gltrack.gls.sparse.solve_sparse`)."""
+    model, ref = problem.model, problem.reference
+    p, q = model.p, model.q
+    n, S = ref.n, problem.support
+    half = S // 2
+    w = 2 * p + q
+    bw = half * w
+    if n < problem.support:
+        raise IllPosedError(f"the path has {n} samples, fewer than the stencil support {S}")
+    if 2 * problem.m >= S:
+        raise IllPosedError(f"support {S} is too short for derivative order {2 * problem.m} "
+                            f"(needs support >= {2 * problem.m + 1})")
+    blocks, is_bc, rhs_fix, _ = _row_blocks(problem)
+    specials = [k for k in blocks if k is not None]
+    n_int = n - len(specials)
+
+    # column scales: RMS over samples of the column norms of the unweighted G (E excluded)
+    ssq = n_int * np.einsum("rjs,rjs->s", blocks[None], blocks[None])
+    for k in specials:
+        g = blocks[k][~is_bc[k]]
+        ssq += np.einsum("rjs,rjs->s", g, g)
+    per_signal = np.sqrt(ssq / n)
+    per_signal[per_signal == 0] = 1.0
+    col_scale = 1.0 / per_signal
+
+    def to_band(k, blk, width):
+        """(w, S, w) block of sample k -> (w, 2 width + 1) row band, scaled."""
+        st = 0 if k is None else min(max(k - half, 0), n - S)
+        kk = half if k is None else k
+        sb = blk * col_scale[None, None, :]
+        norm = np.sqrt(np.einsum("rjs,rjs->r", sb, sb))
+        if not np.all(norm > 0):
+            raise IllPosedError("an equation of the discretised problem is empty")
+        sb = sb / norm[:, None, None]
+        out = np.zeros((w, 2 * width + 1))
+        # offset of each window entry from its row's own position k w + r
+        off = (st - kk) * w + np.arange(S * w)[None, :] - np.arange(w)[:, None]
+        inside = np.abs(off) <= width
+        vals = sb.reshape(w, S * w)
+        if np.any(vals[~inside]):  # pragma: no cover
+            raise AssertionError("row outside the band")
+        rr = np.broadcast_to(np.arange(w)[:, None], off.shape)
+        out[rr[inside], width + off[inside]] = vals[inside]
+        return out, 1.0 / norm, sb
+
+    interior, rw_int, window = to_band(None, blocks[None], bw)
+    special = {}
+    f = np.zeros((n, w))
+    f[:, p:2 * p] = ref.xi @ model.C
+    f += kink_corrections(problem, None, input_equation_coeffs(problem.mus))
+    for (k, r), v in rhs_fix.items():
+        f[k, r] = v
+    f *= rw_int[None, :]
+    for k in specials:
+        band, rwk, _ = to_band(k, blocks[k], 2 * bw)
+        special[k] = band
+        f[k] = f[k] / rw_int * rwk
+    return BandedSystem(n, w, bw, S, interior, window.reshape(w, S * w), special, f.ravel(),
+                        col_scale)
+
+
+_local = threading.local()
+
+
+def _workspace(name: str, rows: int, cols: int) -> np.ndarray:
+    """A Fortran-order ``rows x cols`` work array, kept per thread between calls (fresh
+    memory costs a page fault per 4 KiB on first touch, which at n ~ 700 is as much as
+    the factorisation)."""
+    cache = _local.__dict__.setdefault("ws", {})
+    buf = cache.get(name)
+    if buf is None or buf.shape[0] != rows or buf.shape[1] < cols:
+        buf = np.zeros((rows, max(cols, 1)), order="F")
+        cache[name] = buf
+    return buf[:, :cols]
+
+
+def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pend_rhs,
+                  last: bool, slot: str, f: np.ndarray):
+    """Eliminate the unknowns ``a .. b-1`` (all unknowns to the end when ``last``).
+
+    ``pend`` (``bw x 2bw``) and ``pend_rhs`` are the rows left by the previous chunk (entry
+    ``[i, j]`` multiplies unknown ``a + j``; row ``i`` is zero beyond ``j = bw + i``).
+    Returns ``(lu, coupling, y, next_pend, next_rhs, min_pivot)``: ``lu[:kl + ku + 1, :c]``
+    is the chunk's upper factor in band storage (``lu`` lives in the work array ``slot``),
+    ``coupling`` its block on the next ``2 bw`` unknowns, ``y`` the transformed
+    right-hand side of its rows.
+    """
+    N, bw = sysm.n * sysm.w, sysm.bw
+    npend = 0 if pend is None else pend.shape[0]
+    row_hi = N if last else b + bw
+    col_hi = N if last else b + 2 * bw
+    m, ncol = row_hi - a, col_hi - a
+    c = ncol if last else b - a
+    kd = kl + ku
+    ab = sysm.band(a, npend, m, ncol, kl, ku, _workspace(slot, 2 * kl + ku + 1, ncol))
+    rhs = f[a:row_hi].copy()
+    if npend:
+        rhs[:npend] = pend_rhs
+        ip, jp = np.nonzero(pend)  # row i, unknown a + j
+        ab[kd + ip - jp, jp] = pend[ip, jp]
+    lu, ipiv, info = lapack.dgbtrf(ab, kl, ku, m=m, n=ncol, overwrite_ab=1)
+    if info < 0:  # pragma: no cover
+        raise SolveError(f"dgbtrf: illegal argument {-info}")
+    if 0 < info <= c:
+        raise IllPosedError(
+            "the discretised tracking problem is singular (zero pivot): the tracked outputs "
+            "cannot be moved by the inputs, or the weights leave the input undetermined")
+    min_piv = float(np.abs(lu[kd, :c]).min())
+    # forward substitution of the right-hand side, L^-1 P rhs: dgbtrs with U = I
+    L = _workspace("L%d" % kl, 2 * kl + 1, m)
+    if L[kl, 0] != 1.0 or L[kl, m - 1] != 1.0:  # (a fresh work array: U = I)
+        L[:kl] = 0.0
+        L[kl] = 1.0
+    L[kl + 1:] = lu[kd + 1:, :m]
+    y, _ = lapack.dgbtrs(L, kl, 0, rhs[:, None], ipiv[:m], overwrite_b=1)
+    y = y[:, 0]
+    if last:
+        return lu, None, y, None, None, min_piv
+    # the chunk's last U rows couple to the next 2 bw unknowns
+    nc = ncol - c
+    rows_c = np.arange(max(0, c - kd), c)
+    cols_c = np.arange(c, ncol)
+    d = kd + rows_c[:, None] - cols_c[None, :]
+    okc = d >= 0
+    coup = np.zeros((len(rows_c), nc))
+    coup[okc] = lu[d[okc], np.broadcast_to(cols_c, d.shape)[okc]]
+    # The rows c..m-1 are left over: dgbtrf went on eliminating columns c..m-1 among them,
+    # which only replaced them by an equivalent set (unit lower triangular combinations,
+    # rhs alike).  They are U22 (row i: unknowns b+i .. b+2bw-1) with rhs y[c:m].
+    nb = m - c
+    ri = np.arange(nb)[:, None]
+    cj = np.arange(nc)[None, :]
+    dd = kd + ri - cj
+    okx = (cj >= ri) & (dd >= 0)
+    X = np.zeros((nb, nc))
+    X[okx] = lu[dd[okx], np.broadcast_to(c + cj, dd.shape)[okx]]
+    # fit them into the next chunk's band: orthogonal Q with Q^T X[:, bw:2bw] lower
+    # triangular (a QL factorisation), so row i reaches unknown b + bw + i at most
+    Qf, _ = np.linalg.qr(X[::-1, bw:2 * bw][:, ::-1])
+    Q = Qf[::-1, ::-1]
+    P2 = Q.T @ X
+    iu = np.triu_indices(nb, 1, bw)
+    P2[iu[0], bw + iu[1]] = 0.0
+    return lu, coup, y[:c], P2, Q.T @ y[c:m], min_piv
+
+
+def _plan(n: int, w: int, bw: int, S: int):
+    """Chunks ``[(a, b, kl, ku)]`` (unknown indices ``a .. b-1`` eliminated); the last runs
+    to the end.  The interior band is ``(bw, bw)``; the first chunk holds the start corner
+    (``ku = 2 bw``), the last the end corner (``kl = 2 bw``).  ``kl`` is at least
+    ``KL_MIN``: LAPACK's ``dgbtrf`` uses its blocked (level-3) code only for ``kl > 32``.
+    """
+    half = S // 2
+    edge = 4 * S  # samples in the first and in the last chunk
+    klm = max(bw, KL_MIN)
+    if n < 3 * edge:
+        return [(0, n * w, max(2 * bw, KL_MIN), 2 * bw)]
+    last_start = n - edge
+    middle = last_start - edge
+    nmid = max(1, int(round(middle / CHUNK_SAMPLES)))
+    cuts = [0] + [edge + (middle * i) // nmid for i in range(nmid)] + [last_start]
+    plan = []
+    for i in range(len(cuts) - 1):
+        plan.append((cuts[i] * w, cuts[i + 1] * w, klm, 2 * bw if i == 0 else bw))
+    plan.append((last_start * w, n * w, max(2 * bw, KL_MIN), bw))
+    assert last_start <= n - 1 - 3 * half
+    return plan
+
+
+def _usolve(lu, kd: int, c: int, rhs: np.ndarray) -> np.ndarray:
+    """Solve with the upper band factor ``lu[:kd + 1, :c]`` (dgbtrs with ``kl = 0``)."""
+    x, info = lapack.dgbtrs(lu[:, :c], 0, kd, rhs[:, None], _ONES_IPIV(c), overwrite_b=1)
+    return x[:, 0]
+
+
+def _ONES_IPIV(c: int) -> np.ndarray:
+    piv = _local.__dict__.get("ipiv")
+    if piv is None or len(piv) < c:
+        piv = np.arange(1, c + 1, dtype=np.int32)
+        _local.ipiv = piv
+    return piv[:c]
+
+
+def _store(i: int, rows: int, cols: int, pooled: bool) -> np.ndarray:
+    """Storage for the upper factor of chunk ``i``: from the per-thread pool (reused by the
+    next solve, no fresh pages) when the factors kept in all fit ``POOL_BYTES``."""
+    if pooled:
+        return _workspace("U%d" % i, rows, cols)
+    return np.empty((rows, cols), order="F")
+
+
+def release_workspace() -> None:
+    """Drop this thread's work arrays and pooled factor storage."""
+    _local.__dict__.pop("ws", None)
+
+
+def _pass(sysm: BandedSystem, plan, f: np.ndarray, keep_from: int) -> tuple[np.ndarray, float]:
+    """One factor-and-solve sweep for the right-hand side ``f``: returns ``(y, min_pivot)``."""
+    N = sysm.n * sysm.w
+    bw = sysm.bw
+    nchunks = len(plan)
+    kept = sum((min(kl, bw) + ku + 1) * (b - a) * 8 for i, (a, b, kl, ku) in enumerate(plan)
+               if keep_from <= i < nchunks - 2)
+    pooled = kept <= POOL_BYTES
+    if not pooled:  # do not hold on to a large pool
+        cache = _local.__dict__.get("ws", {})
+        for k in [k for k in cache if k.startswith("U")]:
+            del cache[k]
+    y = np.empty(N)
+    stored: dict[int, tuple] = {}
+    checkpoints: dict[int, tuple] = {}
+    pend = pend_rhs = None
+    min_piv = np.inf
+    for i, (a, b, kl, ku) in enumerate(plan):
+        last = i == nchunks - 1
+        if i < keep_from:
+            checkpoints[i] = (pend, pend_rhs)
+        slot = "last" if last else "ab%d" % (i % 2)
+        lu, coup, yv, pend, pend_rhs, mp = _factor_chunk(sysm, a, b, kl, ku, pend, pend_rhs,
+                                                         last, slot, f)
+        min_piv = min(min_piv, mp)
+        if min_piv < PIVOT_TOL:
+            raise IllPosedError(
+                "the discretised tracking problem is singular (pivot %.1e): the tracked "
+                "outputs cannot be moved by the inputs, or the weights leave the input "
+                "undetermined" % min_piv)
+        c = b - a
+        if last:
+            y[a:] = _usolve(lu, kl + ku, N - a, yv)
+        elif i == nchunks - 2:
+            stored[i] = (lu, coup, yv, kl + ku)  # still in its work array for the backward pass
+        elif i >= keep_from:
+            # U's rows reach at most bw + ku past the diagonal (kl may be padded)
+            kt = min(kl, bw) + ku
+            Us = _store(i, kt + 1, c, pooled)
+            Us[:] = lu[kl + ku - kt:kl + ku + 1, :c]
+            stored[i] = (Us, coup, yv, kt)
+    for i in range(nchunks - 2, -1, -1):
+        a, b, kl, ku = plan[i]
+        if i in stored:
+            lu, coup, yv, kt = stored.pop(i)
+        else:
+            pin, pin_rhs = checkpoints.pop(i)
+            lu, coup, yv, *_ = _factor_chunk(sysm, a, b, kl, ku, pin, pin_rhs, False, "ab0", f)
+            kt = kl + ku
+        c = b - a
+        rhs = yv.copy()
+        rhs[c - coup.shape[0]:] -= coup @ y[b:b + coup.shape[1]]
+        y[a:b] = _usolve(lu, kt, c, rhs)
+    if not np.all(np.isfinite(y)):
+        raise SolveError("the banded solve produced non-finite values")
+    return y, min_piv
+
+
+def solve_banded(problem: TrackingProblem) -> tuple[np.ndarray, dict[str, float]]:
+    """Solve the GLS system with the chunked banded LU (see the module docstring).
+
+    Returns ``z`` (time-major ``[x, lambda, u]`` per sample) and solver figures: the relative
+    residual of the scaled square system, the smallest pivot, the chunk counts and the
+    number of refinement steps.  Where the residual exceeds ``REFINE_ABOVE`` (an
+    ill-conditioned system: high derivative orders, long stencils) one step of iterative
+    refinement is taken, at the cost of a second sweep.
+    """
+    return solve_banded_system(banded_system(problem))
+
+
+def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float]]:
+    """Factor and solve an assembled :class:`BandedSystem` (see :func:`solve_banded`)."""
+    n, w, bw = sysm.n, sysm.w, sysm.bw
+    plan = _plan(n, w, bw, sysm.support)
+    nchunks = len(plan)
+    # which chunks keep their upper factor for the back substitution: the last ones, up to
+    # STORE_BUDGET bytes; chunk nchunks-2 keeps it in its work array for free
+    keep_from = max(nchunks - 2, 0)
+    total = 0
+    for i in range(nchunks - 3, -1, -1):
+        a, b, kl, ku = plan[i]
+        total += (min(kl, bw) + ku + 2) * (b - a) * 8
+        if total > STORE_BUDGET:
+            break
+        keep_from = i
+    fnorm = max(np.linalg.norm(sysm.f), 1e-300)
+    knorm = sysm.norm_inf()
+
+    def figures(y):
+        r = sysm.f - sysm.matvec(y)
+        back = np.abs(r).max() / (knorm * np.abs(y).max() + np.abs(sysm.f).max())
+        return r, float(np.linalg.norm(r) / fnorm), float(back)
+
+    y, min_piv = _pass(sysm, plan, sysm.f, keep_from)
+    res, res_rel, back = figures(y)
+    steps = 0
+    if back > REFINE_ABOVE:  # LU was not backward stable here (pivot growth): refine once
+        dy, _ = _pass(sysm, plan, res, keep_from)
+        r2, rr2, b2 = figures(y + dy)
+        if b2 < back:
+            y, res_rel, back, steps = y + dy, rr2, b2, 1
+    info = {
+        "lsq_residual_rel": res_rel,  # same key as the sparse path: the acceptance checks read it
+        # conditioning indicator: reciprocal of the smallest relative pivot (rows have unit
+        # norm), a lower bound of the condition number (the sparse path gives a 1-norm estimate)
+        "condition_estimate": float(1.0 / max(min_piv, 1e-300)),
+        "backward_error": back,
+        "min_pivot": float(min_piv),
+        "chunks": float(nchunks),
+        "recomputed_chunks": float(keep_from),
+        "refinement_steps": float(steps),
+    }
+    z = (y.reshape(n, w) * sysm.col_scale[None, :]).ravel()
+    return z, info

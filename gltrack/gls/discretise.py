@@ -1,0 +1,194 @@
+"""Discretisation of the Euler-Lagrange system on the whole time grid (shared by every solver).
+
+The rows for ``x`` and ``lambda`` are the paper's ``L = I (x) D - M (x) I``.  For the input
+chain the paper's rows ``D u^(k) = u^(k+1)`` compose ``D`` with itself, and a centred ``D``
+annihilates the grid-scale mode ``(-1)^k``: ``D u`` and ``D D u`` cannot see a period-2
+ripple in ``u``, and the discrete optimum can carry one that a controller reads as metres
+per second squared.  Here every chain derivative is the local-polynomial derivative of ``u``
+of that order, ``u^(k) = D_k u`` (``D_k`` fits the same local polynomials as ``D``), so the
+chain unknowns are eliminated and the input equation reads
+
+    mu_m^2 D_2m u - sum_{j<m} (-1)^(m-j) mu_j^2 D_2j u  + (-1)^m B^T lambda = 0.
+
+Even-order ``D_k`` see the ripple with weight ``~ 4^k / dt^k``, so it cannot appear, and the
+written ``u', u''`` are exactly ``D_1 u``, ``D_2 u`` of the written positions.
+
+This module holds what every method shares: the stencil tables, the derivative matrices, the
+coefficients of the input equation, the rest-to-rest boundary conditions and the kink
+corrections of the right-hand side.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..core.diffmat import differentiation_matrix, stencil_table
+from ..core.model import augmented_system, rest_state
+from ..errors import IllPosedError
+from .problem import TrackingProblem
+
+__all__ = ["stencil_tables", "chain_matrices", "input_equation_coeffs", "kink_corrections",
+           "RestConditions", "rest_conditions"]
+
+
+@lru_cache(maxsize=64)
+def _cached_table(support: int, order: int) -> np.ndarray:
+    t = stencil_table(support, order)
+    t.setflags(write=False)
+    return t
+
+
+def stencil_tables(support: int, dt: float, m: int) -> list:
+    """``[None, T_1, ..., T_2m]`` with ``T_k = stencil_table(support, k) / dt**k`` (the
+    integer-spacing tables are computed once per support and order)."""
+    return [None] + [_cached_table(support, k) / dt**k for k in range(1, 2 * m + 1)]
+
+
+def chain_matrices(n: int, dt: float, support: int, m: int) -> list[sp.csr_matrix]:
+    """``[I, D_1, ..., D_2m]``: local-polynomial derivative matrices of each order."""
+    if 2 * m >= support:
+        raise IllPosedError(
+            f"support {support} is too short for derivative order {2 * m} "
+            f"(needs support >= {2 * m + 1})"
+        )
+    mats = [sp.identity(n, format="csr")]
+    mats += [differentiation_matrix(n, dt, support, k) for k in range(1, 2 * m + 1)]
+    return mats
+
+
+def input_equation_coeffs(mus: tuple[float, ...]) -> np.ndarray:
+    """Coefficients ``c_k`` of ``sum_k c_k u^(k) + (-1)^m B^T lambda = 0`` scaled so that the
+    top coefficient is ``mu_m^2`` (k = 0..2m)."""
+    m = len(mus)
+    c = np.zeros(2 * m + 1)
+    for j in range(1, m + 1):
+        c[2 * j] = (-1) ** (m - j) * mus[j - 1] ** 2
+    return c
+
+
+@dataclass(frozen=True)
+class RestConditions:
+    """The rest-to-rest boundary conditions (paper eq. 23, generalised), built once for
+    every method: at both ends the state and input are the equilibrium holding the tracked
+    output at the end waypoint, and the input derivatives of orders ``1 .. m`` vanish.
+
+    ``ends`` is ``((0, x0, u0), (n - 1, xf, uf))``; :meth:`derivative_stencil` gives the
+    weights of ``D_order u`` at an end sample (the one-sided boundary row of ``D_order``).
+    """
+
+    x0: np.ndarray
+    u0: np.ndarray
+    xf: np.ndarray
+    uf: np.ndarray
+    n: int
+    m: int
+
+    @property
+    def ends(self) -> tuple[tuple[int, np.ndarray, np.ndarray], ...]:
+        return ((0, self.x0, self.u0), (self.n - 1, self.xf, self.uf))
+
+    @property
+    def orders(self) -> range:
+        """Derivative orders that vanish at both ends."""
+        return range(1, self.m + 1)
+
+
+def rest_conditions(problem: TrackingProblem) -> RestConditions:
+    """The boundary conditions of ``problem`` (:class:`RestConditions`)."""
+    ref = problem.reference
+    x0, u0 = rest_state(problem.model, ref.xi[0])
+    xf, uf = rest_state(problem.model, ref.xi[-1])
+    return RestConditions(x0, u0, xf, uf, ref.n, problem.m)
+
+def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix],
+                     coeffs: np.ndarray) -> np.ndarray:
+    """Truncation error of the stencils at the kinks of the reference, shape ``(n, w)``.
+
+    The path is piecewise linear: ``xi = xi(0) + sum_j v_j (t - t_j)_+``.  Each ramp adds
+    to the exact solution the part ``sigma_j(t) = Psi(t - t_j) N v_j`` with
+    ``Psi(tau) = sum_{k>=2} M^(k-2) tau^k / k!`` for ``tau > 0`` and 0 before: smooth on
+    either side but with a jump in its second derivative at ``t_j``.  A polynomial stencil
+    that straddles ``t_j`` differentiates it with an O(dt) error, which pollutes the
+    solution at O(dt^2) whatever the support.  ``sigma_j`` is known in closed form, so its
+    stencil error is computed exactly and moved to the right-hand side; what remains is the
+    truncation error of smooth functions, of the stencil's full order.
+    """
+    model, ref = problem.model, problem.reference
+    p, q, n = model.p, model.q, ref.n
+    w = 2 * p + q
+    out = np.zeros((n, w))
+    if ref.kink_times is None:
+        return out
+    M, N, lay = augmented_system(model.A, model.B, model.C, problem.mus)
+    ls = problem.support
+    half = ls // 2
+    starts = np.clip(np.arange(n) - half, 0, n - ls)
+    dt = ref.dt
+    m = problem.m
+    tables = stencil_tables(ls, dt, m)
+    kinks = []
+    t_first, t_last = ref.t[starts], ref.t[starts + ls - 1]  # both non-decreasing in k
+    for tj, vj in zip(ref.kink_times, ref.kink_jumps):
+        if not np.any(vj):
+            continue
+        # rows whose window straddles tj: t_first < tj < t_last (a contiguous range of k)
+        rows = np.arange(np.searchsorted(t_last, tj, side="right"),
+                         np.searchsorted(t_first, tj, side="left"))
+        if len(rows) == 0:
+            continue
+        lo, hi = starts[rows].min(), starts[rows].max() + ls
+        kinks.append((tj, vj, rows, lo, hi))
+    if not kinks:
+        return out
+    # the ramp responses of all kinks at once (one batched Taylor series)
+    taus = np.concatenate([ref.t[lo:hi] - tj for tj, _, _, lo, hi in kinks])
+    bs = np.concatenate([np.broadcast_to(N @ vj, (hi - lo, N.shape[0])) for _, vj, _, lo, hi in kinks])
+    sigs = _ramp_response_batch(M, bs, taus)
+    offs = np.cumsum([0] + [hi - lo for *_, lo, hi in kinks])
+    for (tj, vj, rows, lo, hi), o in zip(kinks, offs):
+        tau = taus[o:o + hi - lo]
+        sig = sigs[o:o + hi - lo]  # (len, s)
+        dsig = sig @ M.T + np.outer(np.maximum(tau, 0.0), N @ vj)
+        su = [sig[:, lay.u(k)] for k in range(2 * m)] + [dsig[:, lay.u(2 * m - 1)]]
+        for k in rows:
+            i = k - lo
+            cols = slice(starts[k] - lo, starts[k] - lo + ls)
+            pos = k - starts[k]
+            d1 = tables[1][pos]
+            out[k, :p] += d1 @ sig[cols, lay.x] - dsig[i, lay.x]
+            out[k, p:2 * p] += d1 @ sig[cols, lay.lam] - dsig[i, lay.lam]
+            acc = np.zeros(q)
+            for order, c in enumerate(coeffs):
+                if c == 0.0:
+                    continue
+                val = tables[order][pos] @ su[0][cols] if order else su[0][i]
+                acc += c * (val - su[order][i])
+            out[k, 2 * p:] += acc
+    return out
+
+
+def _ramp_response_batch(M: np.ndarray, b: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """``sum_{k>=2} M^(k-2) b_i tau_i^k / k!`` for each pair (0 where ``tau_i <= 0``), ``b`` of
+    shape ``(len(tau), s)``, by the Taylor series: ``|tau|`` spans a few samples, so it converges
+    fast and without cancellation; each row stops when its terms fall below 1e-17 of its sum."""
+    out = np.zeros((len(tau), M.shape[0]))
+    idx = np.nonzero(tau > 0)[0]
+    t = tau[idx]
+    term = b[idx] * (t * t / 2.0)[:, None]
+    acc = term.copy()
+    for k in range(3, 200):
+        if len(idx) == 0:
+            break
+        term = (term @ M.T) * (t / k)[:, None]
+        acc += term
+        done = np.all(np.abs(term) <= 1e-17 * np.abs(acc), axis=1)
+        if np.any(done):
+            out[idx[done]] = acc[done]
+            keep = ~done
+            idx, t, term, acc = idx[keep], t[keep], term[keep], acc[keep]
+    out[idx] = acc
+    return out

@@ -1,0 +1,45 @@
+"""The tracking problem and its solution: what every solver takes and returns.
+
+Problem (paper eq. 9), for a model ``(A, B, C)`` and a sampled reference ``xi``::
+
+    min 1/2 int |C x - xi|^2 dt + sum_j mu_j^2/2 int |u^(j)|^2 dt   s.t.  x' = A x + B u
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..constants import DEFAULT_SUPPORT
+from ..core.model import LinearModel
+from ..core.reference import Reference
+
+__all__ = ["TrackingProblem", "Solution"]
+
+
+@dataclass(frozen=True)
+class TrackingProblem:
+    """Everything the solve needs: model, sampled reference, weights, stencil."""
+
+    model: LinearModel
+    reference: Reference
+    mus: tuple[float, ...]
+    support: int = DEFAULT_SUPPORT
+
+    @property
+    def m(self) -> int:
+        return len(self.mus)
+
+
+@dataclass
+class Solution:
+    """The optimal trajectory on the grid, with its accuracy figures."""
+
+    t: np.ndarray
+    x: np.ndarray  # (n, p) predicted states
+    lam: np.ndarray  # (n, p) co-states
+    u: np.ndarray  # (n, q) input positions
+    du: list[np.ndarray]  # du[k] = k-th derivative of u, (n, q), k = 0..2m
+    residuals: dict[str, float] = field(default_factory=dict)
+    method: str = "sparse"

@@ -1,0 +1,118 @@
+"""Output files, written atomically as one consistent set per spec.
+
+All files of a spec are staged in a hidden folder next to ``OUT/<name>`` and swapped in
+with renames, so ``OUT/<name>`` holds either the complete old set or the complete new set,
+never a mixture or a partial file.  Leftovers of an interrupted run are removed by the
+next one.  Links in the output folder are never followed: a link where ``OUT/<name>``
+should be is replaced, not written through.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Callable
+
+from ..constants import STAGE_PREFIX
+from ..errors import OutputError
+
+__all__ = ["atomic_output_dir", "clean_stale"]
+
+
+def clean_stale(out: Path) -> None:
+    """Remove staging folders that an interrupted run left behind."""
+    try:
+        entries = list(out.iterdir())
+    except OSError:
+        return
+    for e in entries:
+        if e.name.startswith(STAGE_PREFIX) and not e.is_symlink() and e.is_dir():
+            pid = e.name.rsplit("-", 1)[-1]
+            if pid.isdigit() and _alive(int(pid)) and int(pid) != os.getpid():
+                continue
+            shutil.rmtree(e, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def atomic_output_dir(out: Path, name: str, files: dict[str, str | bytes | Callable[[Path], None]]) -> Path:
+    """Write ``files`` (file name -> content, or a function writing it to a path) into
+    ``out/name`` as one atomic set."""
+    out = Path(out)
+    try:
+        if out.is_symlink() and not out.exists():
+            raise OutputError(f"{out}: output folder is a dangling link")
+        out.mkdir(parents=True, exist_ok=True)
+        if not out.is_dir():
+            raise OutputError(f"{out}: not a folder")
+    except FileExistsError:
+        raise OutputError(f"{out}: exists and is not a folder") from None
+    except PermissionError:
+        raise OutputError(f"{out}: permission denied (cannot create the output folder)") from None
+    except OSError as exc:
+        if isinstance(exc, OutputError):
+            raise
+        raise OutputError(f"{out}: cannot create the output folder: {exc.strerror}") from None
+    clean_stale(out)
+    final = out / name
+    try:
+        stage = Path(tempfile.mkdtemp(prefix=f"{STAGE_PREFIX}{name}-new-", suffix=f"-{os.getpid()}", dir=out))
+    except PermissionError:
+        raise OutputError(f"{out}: permission denied (the output folder is not writable)") from None
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot write: {exc.strerror}") from None
+    try:
+        for fname, content in files.items():
+            path = stage / fname
+            if callable(content):
+                content(path)
+            else:
+                data = content.encode("utf-8") if isinstance(content, str) else content
+                with open(path, "wb") as fh:
+                    fh.write(data)
+                    fh.flush()
+                    os.fsync(fh.fileno())
+        os.chmod(stage, 0o755)
+        old = None
+        if final.is_symlink() or final.exists():
+            old = out / f"{STAGE_PREFIX}{name}-old-{os.getpid()}"
+            os.rename(final, old)
+        os.rename(stage, final)
+        if old is not None:
+            if old.is_symlink() or not old.is_dir():
+                old.unlink()
+            else:
+                shutil.rmtree(old, ignore_errors=True)
+        _fsync_dir(out)
+    except OSError as exc:
+        shutil.rmtree(stage, ignore_errors=True)
+        if exc.errno == 28:
+            raise OutputError(f"{out}: no space left on device") from None
+        raise OutputError(f"{out}: cannot write outputs: {exc.strerror or exc}") from None
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    return final
+
+
+def _fsync_dir(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)

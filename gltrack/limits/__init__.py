@@ -1,0 +1,11 @@
+"""Machine limits: checks (:mod:`.checks`), automatic weights (:mod:`.auto`), hard limits
+as a QP (:mod:`.hard`) and the dispatch by the spec's ``weights`` / ``limits.enforce``
+(:mod:`.solve`)."""
+
+from .auto import AutoResult, auto_weights
+from .checks import LimitCheck, LimitSet, limit_checks, limit_ratio, limit_set, violations
+from .hard import HardResult, solve_hard
+from .solve import solve_for_limits
+
+__all__ = ["LimitCheck", "LimitSet", "limit_set", "limit_checks", "limit_ratio", "violations",
+           "AutoResult", "auto_weights", "HardResult", "solve_hard", "solve_for_limits"]

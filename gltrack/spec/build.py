@@ -1,0 +1,406 @@
+"""Spec files: YAML -> validated :class:`~gltrack.spec.schema.Spec` -> :class:`CompiledSpec`
+holding the :class:`~gltrack.gls.problem.TrackingProblem`.
+
+Validation is strict: unknown keys are errors, numbers must be numbers (a quoted "1.5"
+is a string), and every error names the file, the key path and the YAML line.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import re
+import stat
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+
+from ..constants import (
+    BANDED_STORE_ENV,
+    CARTESIAN_FORMATS,
+    DEFAULT_MEMORY_BUDGET,
+    MAX_STREAM_SAMPLES,
+    MEMORY_BUDGET_ENV,
+    SOLVERS,
+    UR_PERIOD,
+)
+from ..core.model import LinearModel, crane2d
+from ..core.reference import Reference, path_duration, sample_path, whole_ns
+from ..errors import ExprError, GltrackError, OptionError, SpecError, YamlError
+from ..gls.problem import TrackingProblem
+from .expr import evaluate
+from .located import format_loc, line_for, located_error
+from .schema import NAME_RE, AutoWeightsSpec, CraneModel, Spec, URScriptOptions, start_weights
+from .yamlio import load_yaml
+
+__all__ = ["CompiledSpec", "load_spec", "parse_spec", "compile_spec", "validate_export", "parse_memory_budget",
+           "resolve_memory_budget", "estimate_memory"]
+
+_SIZE_RE = re.compile(r"^\s*([0-9]+(?:\.[0-9]*)?(?:[eE][-+]?[0-9]+)?)\s*([KMGT]i?B?|B)?\s*$", re.IGNORECASE)
+_UNITS = {"": 1, "b": 1, "k": 1000, "kb": 1000, "kib": 1024, "m": 1000**2, "mb": 1000**2, "mib": 1024**2,
+          "g": 1000**3, "gb": 1000**3, "gib": 1024**3, "t": 1000**4, "tb": 1000**4, "tib": 1024**4}
+
+
+def parse_memory_budget(text: str | int | float, source: str | None = None) -> int:
+    """Bytes of a size such as ``2GiB``, ``512MiB``, ``1.5GB`` or ``1e9``; refused if not > 0.
+
+    ``source`` names where the text came from (an environment variable); None: the
+    ``memory_budget`` argument (:class:`~gltrack.errors.OptionError`)."""
+
+    def bad(message: str) -> GltrackError:
+        return OptionError("memory_budget", message) if source is None else SpecError(message, file=source)
+
+    if isinstance(text, (int, float)) and not isinstance(text, bool):
+        value, unit = float(text), ""
+    else:
+        m = _SIZE_RE.match(str(text))
+        if not m:
+            raise bad(f"memory budget must be a size such as 2GiB, 512MiB or 1e9 (bytes), got {text!r}")
+        value, unit = float(m.group(1)), (m.group(2) or "").lower()
+        if unit not in _UNITS:
+            unit = unit + "b" if unit + "b" in _UNITS else unit
+    nbytes = value * _UNITS.get(unit, 1)
+    if not (math.isfinite(nbytes) and nbytes >= 1):
+        raise bad(f"memory budget must be at least 1 byte, got {text!r}")
+    return int(nbytes)
+
+
+def resolve_memory_budget(value: str | int | None = None) -> int:
+    """The budget in bytes: ``value`` (the command line), else ``$GLTRACK_MEMORY_BUDGET``, else 8 GiB."""
+    if value is not None:
+        return parse_memory_budget(value)
+    env = os.environ.get(MEMORY_BUDGET_ENV)
+    if env is not None and env.strip():
+        return parse_memory_budget(env, source=MEMORY_BUDGET_ENV)
+    return DEFAULT_MEMORY_BUDGET
+
+
+@dataclass
+class CompiledSpec:
+    """A validated spec turned into arrays, with what the writers need."""
+
+    spec: Spec
+    name: str
+    source: str  # path as given
+    sha256: str
+    problem: TrackingProblem
+    solver: str
+    raw: bytes = b""  # the spec file's bytes (copied to OUT/<name>/spec.yaml)
+
+
+_UNION_TAGS = {"crane2d", "linear", "function-after[_names(), list[str]]", "fixed-weights", "auto-weights"}
+
+
+def _clean_loc(loc: tuple) -> tuple:
+    """Drop pydantic's union/discriminator branch labels from an error location."""
+    out = []
+    for part in loc:
+        if isinstance(part, str) and (part in _UNION_TAGS or "[" in part or part.startswith("function-")
+                                      or part.startswith("constrained-")
+                                      or part in ("int", "float", "str", "list[str]", "list[list[union[float,str]]]")):
+            continue
+        out.append(part)
+    return tuple(out)
+
+
+def _message(err: dict) -> str:
+    typ = err.get("type", "")
+    inp = err.get("input")
+    if typ == "extra_forbidden":
+        return "unknown key"
+    if typ == "missing":
+        return "required key is missing"
+    if typ in ("float_type", "int_type", "float_parsing"):
+        return f"must be a number, got {_show(inp)}"
+    if typ == "finite_number":
+        return "must be a finite number"
+    if typ in ("greater_than", "greater_than_equal"):
+        bound = err.get("ctx", {})
+        op = ">" if typ == "greater_than" else ">="
+        val = bound.get("gt", bound.get("ge"))
+        val = f"{val:g}" if isinstance(val, (int, float)) else val
+        return f"must be {op} {val}, got {_show(inp)}"
+    if typ == "literal_error":
+        return f"must be one of {err.get('ctx', {}).get('expected')}, got {_show(inp)}"
+    if typ == "union_tag_invalid":
+        return f"unknown model type {_show(err.get('ctx', {}).get('tag'))} (expected 'crane2d' or 'linear')"
+    if typ == "union_tag_not_found":
+        return "model needs a 'type' key ('crane2d' or 'linear')"
+    msg = err.get("msg", "invalid value")
+    return msg.removeprefix("Value error, ")
+
+
+def _show(v: Any) -> str:
+    s = repr(v)
+    return s if len(s) <= 60 else s[:57] + "..."
+
+
+def parse_spec(text: str | bytes, source: str = "<spec>") -> tuple[Spec, dict[tuple, int]]:
+    """Validate YAML text; raise :class:`SpecError` naming file, key path and line."""
+    try:
+        data, lines = load_yaml(text)
+    except YamlError as exc:
+        raise SpecError(exc.message, file=source, line=exc.line) from None
+    if not isinstance(data, dict):
+        raise SpecError("the spec must be a YAML mapping", file=source, line=1)
+    try:
+        spec = Spec.model_validate(data)
+    except ValidationError as exc:
+        errs = exc.errors()
+        # the most specific error: within a union, the branch that matched the input's shape
+        # reports the deepest location (speeds: [0.25, 0] -> speeds[1], not "not a number")
+        depth = max(len(_clean_loc(e["loc"])) for e in errs)
+        err = next(e for e in errs if len(_clean_loc(e["loc"])) == depth)
+        loc = _clean_loc(err["loc"])
+        raise SpecError(_message(err), file=source, path=format_loc(loc) or None,
+                        line=line_for(lines, loc)) from None
+    except RecursionError:
+        raise SpecError("spec nested too deeply", file=source) from None
+    return spec, lines
+
+
+def load_spec(path: str | Path, *, solver: str | None = None,
+              memory_budget: int | str | None = None) -> CompiledSpec:
+    """Read, validate and compile one spec file.  ``memory_budget``: bytes (or a size text);
+    None: ``$GLTRACK_MEMORY_BUDGET`` or :data:`DEFAULT_MEMORY_BUDGET`."""
+    memory_budget = resolve_memory_budget(memory_budget)
+    path = Path(path)
+    source = str(path)
+    try:
+        st = path.stat()
+        if stat.S_ISDIR(st.st_mode):
+            raise IsADirectoryError
+        if not stat.S_ISREG(st.st_mode):  # a FIFO or device would block or never end
+            raise SpecError("is not a regular file", file=source)
+        if st.st_size > 5 * 1024 * 1024:
+            raise SpecError("file is larger than 5 MiB", file=source)
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise SpecError("no such file", file=source) from None
+    except IsADirectoryError:
+        raise SpecError("is a directory, not a spec file", file=source) from None
+    except OSError as exc:
+        raise SpecError(f"cannot read: {exc.strerror}", file=source) from None
+    spec, lines = parse_spec(raw, source)
+    default_name = path.stem if NAME_RE.match(path.stem) and path.stem not in (".", "..") else None
+    name = spec.name or default_name
+    if name is None:
+        raise SpecError("the file name is not a valid output name; give a 'name' key", file=source)
+    solver = solver or spec.solver or SOLVERS[0]
+    if solver not in SOLVERS:
+        raise SpecError(f"solver {solver!r} is not available (available: {', '.join(SOLVERS)})",
+                        file=source, path="solver", line=lines.get(("solver",)))
+    problem = compile_spec(spec, lines, source, memory_budget=memory_budget, solver=solver)
+    return CompiledSpec(spec, name, source, hashlib.sha256(raw).hexdigest(), problem, solver, raw)
+
+
+def _matrix(rows: list[list[Any]], params: dict[str, float], shape: tuple[int, int], key: str,
+            source: str, lines: dict) -> np.ndarray:
+    loc = ("model", key)
+    if len(rows) != shape[0]:
+        raise located_error(source, lines, loc, f"must have {shape[0]} rows, got {len(rows)}")
+    out = np.zeros(shape)
+    for i, row in enumerate(rows):
+        if len(row) != shape[1]:
+            raise located_error(source, lines, loc + (i,), f"must have {shape[1]} entries, got {len(row)}")
+        for j, v in enumerate(row):
+            if isinstance(v, str):
+                try:
+                    out[i, j] = evaluate(v, params)
+                except ExprError as exc:
+                    raise located_error(source, lines, loc + (i, j), str(exc)) from None
+            else:
+                out[i, j] = float(v)
+    return out
+
+
+def estimate_memory(n: int, width: int, support: int, solver: str) -> float:
+    """Bytes a solve on ``n`` samples needs, roughly (measured with ``make bench``)."""
+    if solver == "sparse":
+        # augmented KKT system: ~2 * support * width nonzeros per row, SuperLU fill on top
+        return n * width * (support * width * 6 + 100) * 8.0
+    # banded: LU factors (3 half-bands of (support//2)*width per unknown), kept only up to the
+    # store budget (then checkpointed), plus the per-sample vectors (measured: 1.3 GB at n = 1e6)
+    factors = n * width * (3 * (support // 2) * width + 1) * 8.0
+    store = float(os.environ.get(BANDED_STORE_ENV, 1024)) * 1024**2
+    return min(factors, store) + n * width * 16 * 8.0
+
+
+def _size(nbytes: float) -> str:
+    for unit, f in (("TiB", 1024**4), ("GiB", 1024**3), ("MiB", 1024**2), ("KiB", 1024)):
+        if nbytes >= f:
+            return f"{nbytes / f:.3g} {unit}"
+    return f"{nbytes:.0f} B"
+
+
+def compile_spec(spec: Spec, lines: dict | None = None, source: str = "<spec>", *,
+                 memory_budget: int = DEFAULT_MEMORY_BUDGET, solver: str = SOLVERS[0]) -> TrackingProblem:
+    """Turn a validated spec into a :class:`~gltrack.gls.problem.TrackingProblem`."""
+    lines = lines or {}
+    mdl = spec.model
+    if isinstance(mdl, CraneModel):
+        pr = mdl.params
+        model = crane2d(pr.length, pr.mass, pr.damping, pr.gravity)
+    else:
+        p, q = len(mdl.states), len(mdl.inputs)
+        A = _matrix(mdl.A, mdl.params, (p, p), "A", source, lines)
+        B = _matrix(mdl.B, mdl.params, (p, q), "B", source, lines)
+        if mdl.outputs and isinstance(mdl.outputs[0], str):
+            names = list(mdl.outputs)
+            for i, nm in enumerate(names):
+                if nm not in mdl.states:
+                    raise located_error(source, lines, ("model", "outputs", i),
+                               f"{nm!r} is not a state (states: {', '.join(mdl.states)})")
+            if len(set(names)) != len(names):
+                raise located_error(source, lines, ("model", "outputs"), "tracked states must be unique")
+            C = np.zeros((len(names), p))
+            for i, nm in enumerate(names):
+                C[i, mdl.states.index(nm)] = 1.0
+            if mdl.output_names is not None:
+                raise located_error(source, lines, ("model", "output_names"),
+                           "only for a matrix C: tracked states are named already")
+        else:
+            rows = mdl.outputs
+            if not rows:
+                raise located_error(source, lines, ("model", "outputs"), "must name at least one tracked state")
+            C = _matrix(rows, mdl.params, (len(rows), p), "outputs", source, lines)
+            names = mdl.output_names or [f"y{i + 1}" for i in range(len(rows))]
+            if len(names) != len(rows):
+                raise located_error(source, lines, ("model", "output_names"),
+                           f"must have {len(rows)} names, one per row of the output matrix")
+            if not np.any(C):
+                raise located_error(source, lines, ("model", "outputs"), "the output matrix is zero")
+        model = LinearModel(A, B, C, tuple(mdl.states), tuple(mdl.inputs), tuple(names), "linear",
+                            dict(mdl.params))
+    ref = spec.reference
+    r = model.r
+    wp = ref.waypoints
+    if len(wp) < 2:
+        raise located_error(source, lines, ("reference", "waypoints"), f"needs at least 2 waypoints, got {len(wp)}")
+    for i, row in enumerate(wp):
+        if len(row) != r:
+            raise located_error(source, lines, ("reference", "waypoints", i),
+                       f"needs {r} coordinates (one per tracked output: {', '.join(model.outputs)}), got {len(row)}")
+    W = np.array(wp, dtype=float)
+    for i in range(1, len(W)):
+        if np.array_equal(W[i], W[i - 1]):
+            raise located_error(source, lines, ("reference", "waypoints", i),
+                       "repeats the previous waypoint (a zero-length segment has no duration; use dwell)")
+    nseg = len(W) - 1
+    speeds = ref.speeds
+    if isinstance(speeds, list):
+        if len(speeds) != nseg:
+            raise located_error(source, lines, ("reference", "speeds"),
+                       f"needs {nseg} speeds (one per segment) or one number, got {len(speeds)}")
+        V = np.array(speeds, dtype=float)
+    else:
+        V = np.full(nseg, float(speeds))
+    dwell = ref.dwell if isinstance(ref.dwell, list) else [ref.dwell, ref.dwell]
+    with np.errstate(over="ignore"):  # an overflowing duration is refused below, with its figure
+        duration = path_duration(W, V, dwell)
+    ratio = duration / ref.dt if math.isfinite(duration) else math.inf
+    # float until known to be small: 1e300 s at 1e-9 s, or an infinite duration, is no int
+    n_est = int(math.ceil(ratio)) + 1 if ratio < 1e15 else ratio
+    width = 2 * model.p + model.q
+    need = estimate_memory(n_est, width, spec.support, solver)
+    if not math.isfinite(need) or need > memory_budget:
+        count = f"{n_est:,}" if isinstance(n_est, int) else f"{n_est:.3g}"
+        raise located_error(source, lines, ("reference", "dt"),
+                   f"the grid would have {count} samples ({duration:.6g} s at dt = {ref.dt:g} s), "
+                   f"needing about {_size(need)}, over the {_size(memory_budget)} memory budget "
+                   f"(--memory-budget or ${MEMORY_BUDGET_ENV})")
+    if n_est < spec.support:
+        raise located_error(source, lines, ("reference", "dt"),
+                   f"the path has only {n_est} samples, fewer than the stencil support {spec.support}")
+    reference = sample_path(W, V, dwell, ref.dt)
+    mus = start_weights(spec.weights)
+    if mus[-1] <= 0:
+        raise located_error(source, lines, ("weights", "mu2"),
+                   "must be > 0: with no penalty on the input acceleration the optimal input is not unique "
+                   "(the problem is ill-posed)")
+    lim = spec.limits
+    if lim.enforce == "hard" and isinstance(spec.weights, AutoWeightsSpec):
+        raise located_error(source, lines, ("limits", "enforce"),
+                   "enforce: hard minimises the tracking error with the given weights; it cannot be "
+                   "combined with weights: auto (give mu1, mu2)")
+    for key in ("velocity", "acceleration", "jerk", "position"):
+        val = getattr(lim, key)
+        if isinstance(val, dict):
+            for ax in val:
+                if ax not in model.inputs:
+                    raise located_error(source, lines, ("limits", key, ax),
+                               f"unknown input axis {ax!r} (inputs: {', '.join(model.inputs)})")
+    if spec.export is not None:
+        validate_export(spec, model, reference, source, lines)
+    return TrackingProblem(model, reference, mus, spec.support)
+
+
+def validate_export(spec: Spec, model: LinearModel, reference: Reference, source: str = "<spec>",
+                    lines: dict | None = None) -> None:
+    """Checks of the export block that need the model and the grid (raise SpecError)."""
+    ex = spec.export
+    if ex is None:
+        return
+    dt = reference.dt
+    cycle = ex.cycle if ex.cycle is not None else dt
+    cyc_loc = ("export", "cycle") if ex.cycle is not None else ("reference", "dt")
+    horizon = (reference.n - 1) * dt
+    n_stream = int(math.ceil(horizon / cycle - 1e-7)) + 1
+    if n_stream > MAX_STREAM_SAMPLES:
+        raise located_error(source, lines, cyc_loc, f"the {horizon:.6g} s path at a {cycle:g} s cycle has "
+                       f"{n_stream:,} samples, more than the {MAX_STREAM_SAMPLES:,} allowed")
+    q = model.q
+    fr = ex.frame
+    if fr is not None and fr.axes is not None:
+        for i, ax in enumerate(fr.axes):
+            if ax not in model.inputs:
+                raise located_error(source, lines, ("export", "frame", "axes", i),
+                               f"{ax!r} is not an input (inputs: {', '.join(model.inputs)})")
+        if len(set(fr.axes)) != len(fr.axes) or len(fr.axes) not in (2, 3):
+            raise located_error(source, lines, ("export", "frame", "axes"),
+                           "must name 2 or 3 different inputs (x, y[, z] of the path)")
+    naxes = len(fr.axes) if fr is not None and fr.axes is not None else (q if q in (2, 3) else None)
+    if fr is not None and fr.height is not None and naxes == 3:
+        raise located_error(source, lines, ("export", "frame", "height"),
+                       "only for 2 position axes: with 3 the third axis is the height")
+    for i, fmt in enumerate(ex.formats):
+        if fmt in CARTESIAN_FORMATS and naxes is None:
+            raise located_error(source, lines, ("export", "formats", i),
+                           f"{fmt!r} needs 2 or 3 position axes (x, y[, z]); the model has {q} input(s) "
+                           f"({', '.join(model.inputs)}); name them in export.frame.axes")
+    if fr is not None and naxes is None:
+        raise located_error(source, lines, ("export", "frame"),
+                       f"a frame needs 2 or 3 position axes; the model has {q} input(s) "
+                       f"({', '.join(model.inputs)})")
+    if "ros2" in ex.formats or ex.ros2 is not None:
+        if whole_ns(cycle) is None:
+            raise located_error(source, lines, cyc_loc,
+                           f"ros2 needs a cycle of a whole number of nanoseconds, got {cycle!r}")
+        if ex.ros2 is not None and ex.ros2.joint_names is not None:
+            names = ex.ros2.joint_names
+            if len(names) != q or len(set(names)) != q:
+                raise located_error(source, lines, ("export", "ros2", "joint_names"),
+                               f"needs {q} different names, one per input ({', '.join(model.inputs)})")
+    if "urscript" in ex.formats:
+        ur = ex.urscript or URScriptOptions()
+        base = UR_PERIOD[ur.controller]
+        mult = cycle / base
+        if cycle < base * (1 - 1e-9) or abs(mult - round(mult)) > 1e-6:
+            raise located_error(source, lines, cyc_loc,
+                           f"urscript on a {ur.controller} controller needs a cycle that is a multiple of "
+                           f"{base:g} s, got {cycle:g} s")
+        if n_stream > ur.max_samples:
+            loc = ("export", "urscript", "max_samples") if ex.urscript is not None else ("export", "formats")
+            raise located_error(source, lines, loc,
+                           f"the program would have {n_stream:,} servoj samples, more than max_samples = "
+                           f"{ur.max_samples:,} (a UR controller loads the whole script; stream long paths "
+                           f"over RTDE instead, or raise max_samples)")
+    unused = [k for k, key in (("cam", "cam"), ("ros2", "ros2"), ("urscript", "urscript"))
+              if getattr(ex, key) is not None and k not in ex.formats]
+    if unused:
+        raise located_error(source, lines, ("export", unused[0]),
+                       f"options for {unused[0]!r}, which is not in export.formats")
