@@ -8,7 +8,7 @@ from __future__ import annotations
 
 __all__ = [
     "QUANTITIES", "LIMIT_REL_TOL", "SOLVERS", "DEFAULT_SUPPORT", "MAX_SUPPORT",
-    "RESIDUAL_TOLERANCE", "INPUT_RESIDUAL_TOLERANCE", "BOUNDARY_TOLERANCE",
+    "RESIDUAL_TOLERANCE", "BOUNDARY_TOLERANCE",
     "DISCRETISATION_TOLERANCE", "ERROR_ESTIMATE_MAX_N", "DEFAULT_MU_RANGE", "MU_TOL",
     "DEFAULT_MEMORY_BUDGET", "MEMORY_BUDGET_ENV", "BANDED_STORE_ENV", "STAGE_PREFIX",
     "COMMAND_LINE", "EXPORT_FORMATS", "CARTESIAN_FORMATS", "UR_PERIOD", "MAX_STREAM_SAMPLES",
@@ -27,10 +27,9 @@ DEFAULT_SUPPORT = 7
 #: the longest stencil the a posteriori error estimate uses
 MAX_SUPPORT = 15
 
-#: relative equation residual above which a solution is refused (exit 3)
+#: backward error or relative equation residual above which a solution is refused (exit 3);
+#: a backward-stable solve reaches ~1e-16, so this catches only a solve that went wrong
 RESIDUAL_TOLERANCE = 1e-7
-#: the same for the input equation (its terms cancel over many orders of magnitude)
-INPUT_RESIDUAL_TOLERANCE = 1e-5
 #: boundary conditions must hold to this, relative to the size of the signals
 BOUNDARY_TOLERANCE = 1e-9
 #: refuse setpoints whose discretisation error estimate exceeds this fraction of the motion

@@ -50,8 +50,9 @@ def test_boundary_conditions_exact(paper_problem, paper_solution):
     xf, uf = rest_state(paper_problem.model, paper_problem.reference.xi[-1])
     for got, want in ((s.x[0], x0), (s.x[-1], xf), (s.u[0], u0), (s.u[-1], uf)):
         assert np.abs(got - want).max() < 1e-9
-    for k in (1, 2):
-        assert np.abs(s.du[k][[0, -1]]).max() * 0.01**k < 1e-13  # roundoff of D_k ~ 1/dt^k
+    # m = 2: u' = 0 at the ends; u'' is the natural boundary value of the optimum (not forced)
+    assert np.abs(s.du[1][[0, -1]]).max() * 0.01 < 1e-13  # roundoff of D_1 ~ 1/dt
+    assert 1e-3 < np.abs(s.du[2][[0, -1]]).max() < 0.1  # small with a dwell: the trolley pre-moves gently
     assert s.residuals["boundary_max"] < 1e-9
 
 
@@ -217,7 +218,7 @@ def test_mu3_extends_boundary_conditions_and_matches_truth():
     ref = sample_path(wps, 0.2, (1.5, 1.5), 0.01)
     prob = TrackingProblem(model, ref, (1e-3, 1e-3, 1e-4), 9)
     s = solve(prob)
-    for k in (1, 2, 3):
+    for k in (1, 2):  # m = 3: u', u'' = 0 at the ends, u''' natural
         assert np.abs(s.du[k][[0, -1]]).max() * 0.01**k < 1e-13  # roundoff of D_k ~ 1/dt^k
     x, d = _truth(prob, 8, wps, 0.2, (1.5, 1.5))
     assert np.abs(s.u - d[0]).max() < 1e-4 * np.abs(d[0]).max()

@@ -179,7 +179,7 @@ def test_hard_with_jerk_weight():
     res = solve_hard(pr, LimitSet(pr.model.inputs, {"acceleration": {"xT": 3.0, "yT": 3.0}}))
     s = res.solution
     assert np.abs(s.du[2]).max() <= 3.0 * (1 + 1e-9)
-    for k in (1, 2, 3):  # rest at both ends up to the jerk
+    for k in (1, 2):  # rest at both ends with zero acceleration; the jerk is the natural boundary value
         assert np.abs(s.du[k][[0, -1]]).max() < 1e-8
 
 

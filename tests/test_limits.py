@@ -126,7 +126,7 @@ def test_jerk_always_reported(tmp_path):
     ("{mu1: 1.0e-3, mu2: 1.0e-3}", "{enforce: soft}", "limits.enforce: must be one of 'check' or 'hard', got 'soft'"),
     ("{mu1: 1.0e-3, mu2: 1.0e-3}", "{norm: 1}", "limits.norm: Input should be a valid boolean"),
     ("auto", "{velocity: 1, enforce: hard}", "limits.enforce: enforce: hard minimises the tracking error with the given"),
-    ("{mu1: 1.0e-3, mu2: 1.0e-3, mu3: 1.0e-4}", "{}\nsupport: 9", "with a jerk weight (mu3) the support must be 7"),
+    ("{mu1: 1.0e-3, mu2: 1.0e-3, mu3: 1.0e-4}", "{}\nsupport: 5", "support 5 is too short for derivative weights up to order 3"),
 ])
 def test_spec_errors(tmp_path, weights, limits, message):
     spec = paper_spec(tmp_path, "bad", weights, limits, dt=0.02)

@@ -92,10 +92,10 @@ def test_unstable_model_is_correct(tmp_path):
     assert np.linalg.eigvals(np.array([[0, 1], [2.0, -0.5]])).real.max() > 1  # really unstable
 
 
-@pytest.mark.xfail(reason="finding for the solver (gls.py, not changed here): on this unstable force-input model "
-                   "the setpoints converge to first order only, 9.6e-4 m off at 10 ms, while the a posteriori "
-                   "estimate says 3.0e-4 m (under its 2e-4 relative tolerance), so they are accepted", strict=True)
 def test_unstable_model_second_order(tmp_path):
+    # Was first order only (9.6e-4 m at 10 ms) while the rest conditions over-determined the
+    # problem (u'' = 0 forced at the ends); with the conditions of the problem as stated the
+    # unstable force-input model converges like the rest.
     text = (TRAPS / "unstable.yaml").read_text()
     res = {}
     for dt in ("0.01", "0.005"):

@@ -20,8 +20,11 @@ def zoh_tracking(A, B, C, mus, xi, dt, x0, u0, xf, uf):
     """Return ``(x, derivs)``: states ``(n, p)`` and ``[u, u', ..., u^(m)]`` each ``(n, q)``.
 
     Minimises ``1/2 int |Cx - xi|^2 + sum_j mu_j^2/2 int |u^(j)|^2`` over inputs whose
-    ``(m+1)``-th derivative is piecewise constant, with rest at both ends
-    (``x, u`` given, ``u^(1..m) = 0``).
+    ``(m+1)``-th derivative is piecewise constant, with rest at both ends: ``x, u`` given and
+    ``u^(1..m-1) = 0``, the conditions of the problem as stated (its Euler-Lagrange equation
+    is of order 2m in u); ``u^(m)`` at the ends is left to the optimum (natural boundary
+    condition).  Imposing ``u^(m) = 0`` as well would over-determine the continuous problem,
+    whose infimum is then approached through a one-sample boundary layer at first order.
     """
     A, B, C = (np.asarray(M, dtype=float) for M in (A, B, C))
     xi = np.asarray(xi, dtype=float)
@@ -87,10 +90,11 @@ def zoh_tracking(A, B, C, mus, xi, dt, x0, u0, xf, uf):
             Av += list(Fd[i]) + list(Gd[i]) + list(-np.eye(nz)[i])
             beq.append(0.0)
             row += 1
+    nfix = p + m * q  # x, u, ..., u^(m-1): the conditions of the problem as stated
     zf0 = np.concatenate([x0, u0, np.zeros(m * q)])
     zff = np.concatenate([xf, uf, np.zeros(m * q)])
     for k, val in ((0, zf0), (n - 1, zff)):
-        for i in range(nz):
+        for i in range(nfix):
             Ar.append(row); Ac.append(zi(k)[i]); Av.append(1.0); beq.append(val[i]); row += 1
     Aeq = sp.csr_matrix((Av, (Ar, Ac)), shape=(row, nv))
     # scale variables for conditioning

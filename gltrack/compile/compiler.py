@@ -11,6 +11,7 @@ from ..constants import ERROR_ESTIMATE_MAX_N
 from ..export.pipeline import prepare_export
 from ..gls.driver import accept, accept_discretisation
 from ..gls.problem import Solution, TrackingProblem
+from ..limits.checks import limit_checks, limit_set
 from ..limits.solve import solve_for_limits
 from ..spec.build import CompiledSpec
 from .report import build_report
@@ -43,7 +44,10 @@ def compile_problem(compiled: CompiledSpec) -> CompileResult:
     if want is None:  # default: on, except for long programs (the second solve doubles the time)
         want = problem.reference.n <= ERROR_ESTIMATE_MAX_N
     if want and "hard" not in extra:
-        accept_discretisation(problem, sol, compiled.solver)
+        support = problem.support
+        problem, sol = accept_discretisation(problem, sol, compiled.solver)
+        if problem.support != support:  # a longer stencil was needed: check its setpoints
+            limits = limit_checks(sol.t, sol.du, limit_set(compiled.spec.limits, problem.model.inputs))
     axes = problem.model.inputs
     metrics = tracking_metrics(problem, sol)
     setpoints = {ax: np.column_stack([sol.du[o][:, j] for o in range(4)]) for j, ax in enumerate(axes)}

@@ -17,6 +17,7 @@ __all__ = [
     "augmented_system",
     "AugmentedLayout",
     "rest_state",
+    "uncontrollable_outputs",
 ]
 
 
@@ -153,3 +154,43 @@ def rest_state(model: LinearModel, y: np.ndarray) -> tuple[np.ndarray, np.ndarra
             "no equilibrium A x + B u = 0 with C x = waypoint"
         )
     return sol[:p], sol[p:]
+
+
+def uncontrollable_outputs(model: LinearModel, tol: float = 1e-9) -> tuple[list[str], int]:
+    """The tracked outputs the inputs cannot move, and the rank of the output-controllable part.
+
+    The controllable subspace is spanned by ``B, A B, A^2 B, ...``; it is built with
+    orthonormal bases (block Arnoldi, ``A`` scaled to unit norm: only directions matter), so
+    a stiff model (``k = 1e6 N/m``) does not swamp the rank decision.  Returns the names of
+    the outputs ``y_i`` with ``e_i^T C Q = 0`` (Q: basis of the subspace) and
+    ``rank(C Q)``: below ``r`` the outputs cannot follow every path even where each one
+    alone can move.
+    """
+    A, B, C = model.A, model.B, model.C
+    p = model.p
+    an = max(float(np.abs(A).max()), 1e-300)
+    As = A / an
+    Q = np.zeros((p, 0))
+    V = B / max(float(np.linalg.norm(B)), 1e-300)
+    for _ in range(p):
+        V = V - Q @ (Q.T @ V)
+        V = V - Q @ (Q.T @ V)  # twice is enough (Kahan)
+        if V.size == 0:
+            break
+        U, s, _ = np.linalg.svd(V, full_matrices=False)
+        keep = s > tol * max(1.0, float(s.max()) if s.size else 1.0)
+        if not np.any(keep):
+            break
+        Q = np.hstack([Q, U[:, keep]])
+        if Q.shape[1] >= p:
+            break
+        V = As @ U[:, keep]
+    CQ = C @ Q
+    cn = np.linalg.norm(C, axis=1)
+    dead = [name for i, name in enumerate(model.outputs) if np.linalg.norm(CQ[i]) <= tol * max(cn[i], 1e-300)]
+    if CQ.size:
+        s = np.linalg.svd(CQ / np.maximum(cn, 1e-300)[:, None], compute_uv=False)
+        rank = int(np.sum(s > tol * max(1.0, float(s.max()))))
+    else:
+        rank = 0
+    return dead, rank

@@ -57,7 +57,7 @@ STORE_BUDGET = int(float(os.environ.get(BANDED_STORE_ENV, "1024")) * 2**20)
 POOL_BYTES = int(float(os.environ.get("GLTRACK_BANDED_POOL_MB", "256")) * 2**20)
 #: samples per chunk (the last chunk takes the remainder)
 CHUNK_SAMPLES = 512
-#: one step of iterative refinement where the normwise backward error exceeds this
+#: iterative refinement where the componentwise backward error exceeds this
 REFINE_ABOVE = 1e-14
 #: smallest lower bandwidth handed to dgbtrf (its blocked code needs kl > 32)
 KL_MIN = 33
@@ -134,19 +134,22 @@ class BandedSystem:
         rows += [np.abs(b).sum(axis=1).max() for b in self.special.values()]
         return float(max(rows))
 
-    def matvec(self, y: np.ndarray) -> np.ndarray:
-        """``K y``."""
+    def matvec(self, y: np.ndarray, absolute: bool = False) -> np.ndarray:
+        """``K y``, or with ``absolute`` ``|K| |y|`` (for componentwise backward errors)."""
         n, w, S = self.n, self.w, self.support
         half = S // 2
         N = n * w
         out = np.empty((n, w))
+        if absolute:
+            y = np.abs(y)
         win = np.lib.stride_tricks.sliding_window_view(y, S * w)[::w]
-        out[half:n - half] = win @ self.window.T
+        out[half:n - half] = win @ (np.abs(self.window) if absolute else self.window).T
         for k, blk in self.special.items():
             P = np.arange(k * w, (k + 1) * w)
             cols = P[:, None] + np.arange(-2 * self.bw, 2 * self.bw + 1)[None, :]
             valid = (cols >= 0) & (cols < N)
-            out[k] = np.sum(np.where(valid, blk * y[np.clip(cols, 0, N - 1)], 0.0), axis=1)
+            b = np.abs(blk) if absolute else blk
+            out[k] = np.sum(np.where(valid, b * y[np.clip(cols, 0, N - 1)], 0.0), axis=1)
         return out.ravel()
 
 
@@ -541,26 +544,34 @@ def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float
         keep_from = i
     fnorm = max(np.linalg.norm(sysm.f), 1e-300)
     knorm = sysm.norm_inf()
+    af = np.abs(sysm.f)
 
     def figures(y):
         r = sysm.f - sysm.matvec(y)
-        back = np.abs(r).max() / (knorm * np.abs(y).max() + np.abs(sysm.f).max())
-        return r, float(np.linalg.norm(r) / fnorm), float(back)
+        back = np.abs(r).max() / (knorm * np.abs(y).max() + af.max())
+        # componentwise (Oettli-Prager): the small signals (co-states) are accurate only if it is small
+        comp = np.abs(r) / np.maximum(sysm.matvec(y, absolute=True) + af, 1e-300)
+        return r, float(np.linalg.norm(r) / fnorm), float(back), float(comp.max())
 
     y, min_piv = _pass(sysm, plan, sysm.f, keep_from)
-    res, res_rel, back = figures(y)
+    res, res_rel, back, comp = figures(y)
     steps = 0
-    if back > REFINE_ABOVE:  # LU was not backward stable here (pivot growth): refine once
+    # LU with partial pivoting is normwise backward stable; a componentwise backward error
+    # above REFINE_ABOVE (signals of very different sizes in one row) is cured by iterative
+    # refinement in working precision (Skeel 1980): at most two more sweeps
+    while comp > REFINE_ABOVE and steps < 2:
         dy, _ = _pass(sysm, plan, res, keep_from)
-        r2, rr2, b2 = figures(y + dy)
-        if b2 < back:
-            y, res_rel, back, steps = y + dy, rr2, b2, 1
+        r2, rr2, b2, c2 = figures(y + dy)
+        if not c2 < comp:
+            break
+        y, res, res_rel, back, comp, steps = y + dy, r2, rr2, b2, c2, steps + 1
     info = {
         "lsq_residual_rel": res_rel,  # same key as the sparse path: the acceptance checks read it
         # conditioning indicator: reciprocal of the smallest relative pivot (rows have unit
         # norm), a lower bound of the condition number (the sparse path gives a 1-norm estimate)
         "condition_estimate": float(1.0 / max(min_piv, 1e-300)),
         "backward_error": back,
+        "backward_error_componentwise": comp,
         "min_pivot": float(min_piv),
         "chunks": float(nchunks),
         "recomputed_chunks": float(keep_from),

@@ -74,7 +74,14 @@ def input_equation_coeffs(mus: tuple[float, ...]) -> np.ndarray:
 class RestConditions:
     """The rest-to-rest boundary conditions (paper eq. 23, generalised), built once for
     every method: at both ends the state and input are the equilibrium holding the tracked
-    output at the end waypoint, and the input derivatives of orders ``1 .. m`` vanish.
+    output at the end waypoint, and the input derivatives of orders ``1 .. m-1`` vanish.
+
+    That is exactly as many conditions as the Euler-Lagrange system has (order 2 in x and
+    lambda together, order 2m in u): ``m`` per input and end.  Asking more (the paper's
+    ``u^(m) = 0`` too) over-determines the continuous problem: its infimum is not attained,
+    and every discretisation converges to it at first order only, through a boundary layer
+    one sample wide.  The written program ends with ``u^(m)`` free: with the default jerk
+    weight (m = 3) it starts and ends at rest with zero velocity and acceleration.
 
     ``ends`` is ``((0, x0, u0), (n - 1, xf, uf))``; :meth:`derivative_stencil` gives the
     weights of ``D_order u`` at an end sample (the one-sided boundary row of ``D_order``).
@@ -94,7 +101,7 @@ class RestConditions:
     @property
     def orders(self) -> range:
         """Derivative orders that vanish at both ends."""
-        return range(1, self.m + 1)
+        return range(1, self.m)
 
 
 def rest_conditions(problem: TrackingProblem) -> RestConditions:

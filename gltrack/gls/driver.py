@@ -14,23 +14,16 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..constants import (
-    BOUNDARY_TOLERANCE,
-    DISCRETISATION_TOLERANCE,
-    INPUT_RESIDUAL_TOLERANCE,
-    MAX_SUPPORT,
-    RESIDUAL_TOLERANCE,
-    SOLVERS,
-)
-from ..core.model import rest_state
-from ..errors import SolveError
+from ..constants import BOUNDARY_TOLERANCE, DISCRETISATION_TOLERANCE, MAX_SUPPORT, RESIDUAL_TOLERANCE, SOLVERS
+from ..core.model import rest_state, uncontrollable_outputs
+from ..errors import IllPosedError, SolveError
 from .banded import solve_banded
 from .discretise import chain_matrices, input_equation_coeffs, kink_corrections, rest_conditions
 from .problem import Solution, TrackingProblem
 from .sparse import solve_sparse
 
-__all__ = ["METHODS", "DEFAULT_METHOD", "solve", "unpack", "accept", "discretisation_error_estimate",
-           "accept_discretisation"]
+__all__ = ["METHODS", "DEFAULT_METHOD", "solve", "unpack", "accept", "check_controllable", "solve_accepted",
+           "discretisation_error_estimate", "accept_discretisation"]
 
 #: solver name (:data:`gltrack.constants.SOLVERS`) -> function(problem) -> (z, info)
 METHODS = dict(zip(SOLVERS, (solve_banded, solve_sparse)))
@@ -59,8 +52,14 @@ def solve(problem: TrackingProblem, method: str | None = None) -> Solution:
 
 def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str, float]) -> Solution:
     """Split ``z`` into named signals and compute solver-independent accuracy figures:
-    the residual of every discretised equation (relative to the size of its terms) and the
-    boundary-condition error, in physical units."""
+    the residual of every discretised equation and the boundary-condition error.
+
+    Each equation's residual is relative to the size of its terms, component by component:
+    for the dynamics of state ``j`` the scale is the largest ``(|D| |x| + |A| |x| + |B| |u|)_j``
+    over the grid, and likewise for the co-state and input equations.  That is invariant
+    under a change of units of any signal or of time (every term of one equation scales
+    alike), unlike a residual relative to ``|x'|``, which cancellation makes tiny for the
+    co-state (``C^T C x`` and ``C^T xi`` are large and nearly equal)."""
     model, ref = problem.model, problem.reference
     p, q, n = model.p, model.q, ref.n
     if not np.all(np.isfinite(z)):
@@ -73,85 +72,160 @@ def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str,
     m = problem.m
     A, B, C = model.A, model.B, model.C
     inner = slice(1, n - 1)
-    ker = kink_corrections(problem, chain, input_equation_coeffs(problem.mus))
+    coeffs = input_equation_coeffs(problem.mus)
+    ker = kink_corrections(problem, chain, coeffs)
+    aD = [abs(Dk) for Dk in chain]
+    ax, al, au = np.abs(x), np.abs(lam), np.abs(u)
     dx = chain[1] @ x
     fx = x @ A.T + u @ B.T
-    res["dynamics_rel"] = _rel((dx - fx - ker[:, :p])[inner], np.abs(dx).max(), np.abs(fx).max())
+    res["dynamics_rel"] = _rel((dx - fx - ker[:, :p])[inner], aD[1] @ ax + ax @ np.abs(A).T + au @ np.abs(B).T)
     dl = chain[1] @ lam
     fl = -(x @ (C.T @ C)) - lam @ A + ref.xi @ C
-    res["costate_rel"] = _rel((dl - fl - ker[:, p:2 * p])[inner], np.abs(dl).max(), np.abs(fl).max())
-    coeffs = input_equation_coeffs(problem.mus)
+    res["costate_rel"] = _rel((dl - fl - ker[:, p:2 * p])[inner],
+                              aD[1] @ al + ax @ np.abs(C.T @ C) + al @ np.abs(A) + np.abs(ref.xi) @ np.abs(C))
     terms = [coeffs[k] * du[k] for k in range(2 * m + 1) if coeffs[k]]
     tl = (-1) ** m * lam @ B
     ru = sum(terms) + tl - ker[:, 2 * p:]
-    big = max(max(np.abs(t).max() for t in terms), np.abs(tl).max())
-    res["input_rel"] = _rel(ru[m + 1:n - m - 1], big)
+    size = sum(abs(coeffs[k]) * (aD[k] @ au if k else au) for k in range(2 * m + 1) if coeffs[k]) + al @ np.abs(B)
+    res["input_rel"] = _rel(ru[m:n - m], size)
     rc = rest_conditions(problem)
     bc = [x[0] - rc.x0, x[-1] - rc.xf, u[0] - rc.u0, u[-1] - rc.uf]
     res["boundary_max"] = float(max(np.abs(b).max() for b in bc))
     # derivative conditions in their own units (m/s, m/s^2, ...): roundoff grows as 1/dt^k
-    res["boundary_derivative_max"] = float(max(np.abs(du[k][[0, -1]]).max() for k in range(1, m + 1)))
+    res["boundary_derivative_max"] = float(max(np.abs(du[k][[0, -1]]).max() for k in rc.orders))
     res["boundary_derivative_scaled"] = float(max(np.abs(du[k][[0, -1]]).max() * ref.dt**k
-                                                  for k in range(1, m + 1)))
+                                                  for k in rc.orders))
     return Solution(ref.t, x.copy(), lam.copy(), u.copy(), du, res, method)
 
 
-def _rel(r: np.ndarray, *scales: float) -> float:
-    s = max(max(scales), 1e-300)
-    return float(np.abs(r).max() / s) if r.size else 0.0
+def _rel(r: np.ndarray, size: np.ndarray) -> float:
+    """``max |r_kj| / max_k size_kj``: the residual of each equation ``j`` relative to the
+    largest size of its terms over the grid (``size`` of shape ``(n, .)`` like ``r``'s rows)."""
+    if not r.size:
+        return 0.0
+    scale = np.maximum(size.max(axis=0), 1e-300)
+    return float((np.abs(r) / scale).max())
 
 
-def discretisation_error_estimate(problem: TrackingProblem, sol: Solution,
-                                  method: str | None = None) -> dict[str, float]:
+def discretisation_error_estimate(problem: TrackingProblem, sol: Solution, method: str | None = None,
+                                  alt: Solution | None = None) -> dict[str, float]:
     """A posteriori estimate of the discretisation error of the setpoints.
 
-    The same problem is solved again with the stencil support two points longer (one order
-    higher); the largest change of the positions estimates the error of the lower order, so
-    it bounds that of the solution.  Small residuals alone do not prove a good solution: on
-    problems with nearly uncontrollable or unobservable modes the discrete system can be
-    ill-conditioned in a direction the continuous problem is not, and truncation errors are
-    amplified into the setpoints.  Returns the absolute (input units) and relative (to the
-    range of the motion) estimate.
+    The same problem is solved again with the stencil support two points longer (two orders
+    higher); the largest change of the positions estimates the error of the lower order (the
+    higher one being much more accurate, measured within a factor 1.3 of the true error on
+    the industrial suite).  Small residuals alone do not prove a good solution: where the
+    grid does not resolve the optimal dynamics, or on problems with nearly uncontrollable or
+    unobservable modes, truncation errors are amplified into the setpoints.  Returns the
+    absolute (input units) and relative (to the range of the motion) estimate; ``alt`` is the
+    second solve when the caller has it already.
     """
     other = problem.support + 2 if problem.support + 2 <= MAX_SUPPORT else problem.support - 2
-    if problem.m > 2 or other < 2 * problem.m + 1:
-        return {}  # jerk weight: supports other than 7 are refused (see spec), no second solve
-    alt = solve(replace(problem, support=other), method)
+    if other < 2 * problem.m + 1:
+        return {}  # no second stencil to compare with
+    if alt is None:
+        alt = solve_accepted(replace(problem, support=other), method)
     diff = float(np.abs(alt.u - sol.u).max())
-    span = float(max(np.ptp(sol.u, axis=0).max(), np.ptp(problem.reference.xi, axis=0).max(), 1e-12))
+    span = float(max(np.ptp(sol.u, axis=0).max(), np.ptp(problem.reference.xi, axis=0).max(), 1e-300))
     return {"discretisation_error_estimate": diff, "discretisation_error_rel": diff / span,
             "discretisation_error_support": float(other)}
 
 
-def accept_discretisation(problem: TrackingProblem, sol: Solution, method: str | None) -> None:
-    """Run the error estimate, record it in ``sol.residuals`` and refuse (SolveError) setpoints
-    whose estimated error exceeds :data:`~gltrack.constants.DISCRETISATION_TOLERANCE`."""
-    est = discretisation_error_estimate(problem, sol, method)
-    sol.residuals.update(est)
-    rel = est.get("discretisation_error_rel", 0.0)
-    if not (rel <= DISCRETISATION_TOLERANCE):
-        cond = sol.residuals.get("condition_estimate", float("nan"))
-        raise SolveError(
-            f"the setpoints are unreliable: they change by {est['discretisation_error_estimate']:.3g} "
-            f"({100 * rel:.3g}% of the motion) between stencil supports {problem.support} and "
-            f"{int(est['discretisation_error_support'])} (condition estimate {cond:.2g}); the problem is "
-            "ill-conditioned (a nearly uncontrollable or unobservable mode?): try a smaller dt, larger "
-            "weights or a longer dwell")
+def accept_discretisation(problem: TrackingProblem, sol: Solution,
+                          method: str | None) -> tuple[TrackingProblem, Solution]:
+    """Run the error estimate; where it exceeds :data:`~gltrack.constants.DISCRETISATION_TOLERANCE`
+    of the motion, go on to longer stencils (two points at a time, up to
+    :data:`~gltrack.constants.MAX_SUPPORT`): a grid too coarse for the optimal dynamics of a
+    stiff or fast machine is often resolved by a higher order on the same samples.  Returns
+    the problem and solution accepted (the estimate in its residuals; ``solver.support`` in
+    the report says which stencil), or refuses (SolveError) with the last figure.
+    """
+    requested = problem.support
+    while True:
+        other = problem.support + 2
+        if other > MAX_SUPPORT:  # compare with the shorter stencil instead; nothing longer to go to
+            est = discretisation_error_estimate(problem, sol, method)
+            alt = None
+        else:
+            alt = solve_accepted(replace(problem, support=other), method)
+            est = discretisation_error_estimate(problem, sol, method, alt)
+        rel = est.get("discretisation_error_rel", 0.0)
+        if rel <= DISCRETISATION_TOLERANCE:
+            sol.residuals.update(est)
+            if problem.support != requested:
+                sol.residuals["support_requested"] = float(requested)
+            return problem, sol
+        if alt is None:
+            break
+        problem, sol = replace(problem, support=other), alt
+    cond = sol.residuals.get("condition_estimate", float("nan"))
+    raise SolveError(
+        f"the setpoints are unreliable: they change by {est['discretisation_error_estimate']:.3g} "
+        f"({100 * rel:.3g}% of the motion) between stencil supports {problem.support} and "
+        f"{int(est['discretisation_error_support'])} (condition estimate {cond:.2g}, stencils from {requested} "
+        f"tried); the grid does not resolve the optimal motion or the problem is ill-conditioned (a nearly "
+        "uncontrollable or unobservable mode?): try a smaller dt, larger weights or a longer dwell")
 
 
 def accept(sol: Solution) -> None:
-    """Refuse a solution whose equations or boundary conditions do not hold."""
+    """Refuse a solution whose discrete equations or boundary conditions do not hold.
+
+    Every measure is scale-invariant (the same problem in mm and ms passes or fails alike):
+    the backward errors of the scaled square system, normwise and componentwise (how much the
+    data would have to change for the computed solution to be exact), and each equation's
+    residual relative to the size of its terms (:func:`unpack`).  Small values prove that the
+    discrete equations hold; how close their solution is to the continuous optimum is what the
+    a posteriori estimate (:func:`accept_discretisation`) measures.
+    """
     r = sol.residuals
-    for key in ("lsq_residual_rel", "dynamics_rel", "costate_rel"):
+    for key in ("backward_error", "backward_error_componentwise", "dynamics_rel", "costate_rel", "input_rel"):
         v = r.get(key, 0.0)
         if not (v <= RESIDUAL_TOLERANCE):
-            raise SolveError(f"the solve is inaccurate: {key} = {v:.3g} > {RESIDUAL_TOLERANCE:g} "
-                             "(the problem is numerically singular or badly scaled)")
-    v = r.get("input_rel", 0.0)
-    if not (v <= INPUT_RESIDUAL_TOLERANCE):
-        raise SolveError(f"the solve is inaccurate: input_rel = {v:.3g} > {INPUT_RESIDUAL_TOLERANCE:g} "
-                         "(the problem is numerically singular or badly scaled)")
-    scale = max(1.0, float(np.abs(sol.u).max()), float(np.abs(sol.x).max()))
+            cond = r.get("condition_estimate", float("nan"))
+            raise SolveError(f"the solve is inaccurate: {key} = {v:.3g} > {RESIDUAL_TOLERANCE:g}: the discrete "
+                             f"system is ill-conditioned (condition estimate {cond:.2g}); try larger weights, "
+                             "and check that the inputs can move the tracked outputs")
+    scale = max(float(np.abs(sol.u).max()), float(np.abs(sol.x).max()), 1e-300)
     for key in ("boundary_max", "boundary_derivative_scaled"):
         if not (r.get(key, 0.0) <= BOUNDARY_TOLERANCE * scale):
             raise SolveError(f"boundary conditions missed: {key} = {r.get(key):.3g}")
+
+
+def check_controllable(problem: TrackingProblem) -> None:
+    """Refuse, before any solve, tracked outputs the inputs cannot move (IllPosedError)."""
+    model = problem.model
+    dead, rank = uncontrollable_outputs(model)
+    if dead:
+        raise IllPosedError(
+            f"the tracked output{'s' if len(dead) > 1 else ''} {', '.join(dead)} cannot be moved by the inputs "
+            f"({', '.join(model.inputs)}): no input reaches {'them' if len(dead) > 1 else 'it'} through A and B; "
+            "check the model (B, the outputs)")
+    if rank < model.r:
+        raise IllPosedError(
+            f"the tracked outputs {', '.join(model.outputs)} cannot be moved independently by the inputs "
+            f"({', '.join(model.inputs)}): only {rank} of {model.r} output directions are controllable; "
+            "track fewer outputs or add inputs")
+
+
+def solve_accepted(problem: TrackingProblem, method: str | None = None) -> Solution:
+    """:func:`solve` and :func:`accept`, after :func:`check_controllable`.
+
+    Where the chosen method (default: banded) cannot reach the accuracy, the other one is
+    tried and ``Solution.fallback`` says why; only when both fail is the problem refused.
+    """
+    check_controllable(problem)
+    method = method or DEFAULT_METHOD
+    try:
+        sol = solve(problem, method)
+        accept(sol)
+        return sol
+    except (SolveError, IllPosedError) as exc:
+        first = exc
+    other = next(m for m in SOLVERS if m != method)
+    try:
+        sol = solve(problem, other)
+        accept(sol)
+    except (SolveError, IllPosedError):
+        raise first from None
+    sol.fallback = f"{method}: {first}"
+    return sol

@@ -43,3 +43,5 @@ class Solution:
     du: list[np.ndarray]  # du[k] = k-th derivative of u, (n, q), k = 0..2m
     residuals: dict[str, float] = field(default_factory=dict)
     method: str = "sparse"
+    #: why the default method's answer was not taken (the other method's is), or None
+    fallback: str | None = None

@@ -80,14 +80,14 @@ def assemble(problem: TrackingProblem) -> GLSSystem:
     G = G[perm]
     h = h.ravel()
     # Each boundary condition takes the place of one collocation row (as in any collocation
-    # BVP solver): the x-rows at the end samples and the input rows at the m+1 samples next
+    # BVP solver): the x-rows at the end samples and the input rows at the m samples next
     # to each end.  The constrained least-squares problem is then consistent; keeping those
     # rows makes it trade incompatible conditions against each other, and its solution
     # converges to a different function (4e-5 m off on the paper's case instead of 3e-6 m).
     keep = np.ones(n * w, dtype=bool)
     for k in (0, n - 1):
         keep[k * w:k * w + p] = False
-    for k in list(range(m + 1)) + list(range(n - m - 1, n)):
+    for k in list(range(m)) + list(range(n - m, n)):
         keep[k * w + 2 * p:(k + 1) * w] = False
     G = G[keep]
     h = h[keep]
@@ -186,9 +186,12 @@ def solve_sparse(problem: TrackingProblem) -> tuple[np.ndarray, dict[str, float]
     y = lu.solve(rhs)
     y += lu.solve(rhs - K @ y)  # one step of iterative refinement
     r = K @ y - rhs
+    ar = np.abs(r)
     info = {
         "lsq_residual_rel": float(np.linalg.norm(r) / max(np.linalg.norm(rhs), 1e-300)),
         "condition_estimate": float(_condest(lu, K)),
+        "backward_error": float(ar.max() / (spla.norm(K, np.inf) * np.abs(y).max() + np.abs(rhs).max())),
+        "backward_error_componentwise": float((ar / np.maximum(abs(K) @ np.abs(y) + np.abs(rhs), 1e-300)).max()),
     }
     return sysm.col_scale * y, info
 

@@ -29,8 +29,8 @@ import numpy as np
 
 from ..constants import DEFAULT_MU_RANGE, MU_TOL
 from ..core.model import rest_state
-from ..errors import GltrackError, LimitUnattainable, SolveError
-from ..gls.driver import accept, solve
+from ..errors import GltrackError, IllPosedError, LimitUnattainable, SolveError
+from ..gls.driver import solve_accepted
 from ..gls.problem import Solution, TrackingProblem
 from .checks import LimitCheck, LimitSet, limit_checks, limit_ratio, violations
 
@@ -117,9 +117,8 @@ def auto_weights(problem: TrackingProblem, lset: LimitSet, *, ratio: float = 1.0
         prob = _with_mu(problem, mu, ratio)
         solves += 1
         try:
-            sol = solve(prob, method)
-            accept(sol)
-        except SolveError as exc:
+            sol = solve_accepted(prob, method)
+        except (SolveError, IllPosedError) as exc:
             cache[mu] = (None, None, None, str(exc))
             return cache[mu]
         checks = limit_checks(sol.t, sol.du, lset)

@@ -414,7 +414,7 @@ def _solution(problem: TrackingProblem, qp: QP, v: np.ndarray, status: str) -> S
     res = {"dynamics_rel": float(np.abs((dx - fx)[1:n - 1]).max() / scale)}
     rc = rest_conditions(problem)
     bc = [x[0] - rc.x0, x[-1] - rc.xf, u[0] - rc.u0, u[-1] - rc.uf]
-    bc += [du[k][i] for k in range(1, problem.m + 1) for i in (0, -1)]
+    bc += [du[k][i] for k in rc.orders for i in (0, -1)]
     res["boundary_max"] = float(max(np.abs(b).max() for b in bc))
     lam = np.full((n, p), np.nan)  # the QP has no co-state; see the dynamics multipliers
     return Solution(ref.t, x.copy(), lam, u.copy(), du, res, f"hard-qp ({status})")

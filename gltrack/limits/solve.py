@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ..gls.driver import solve
+from ..gls.driver import check_controllable, solve_accepted
 from ..gls.problem import Solution, TrackingProblem
 from .auto import auto_weights
 from .checks import LimitCheck, limit_checks, limit_set
@@ -28,6 +28,7 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
     axes = problem.model.inputs
     lset = limit_set(spec.limits, axes)
     extra: dict = {"limit_mode": lset.mode}
+    check_controllable(problem)  # an output the inputs cannot move is refused by name, before any solve
     w = spec.weights
     if getattr(w, "mode", None) == "auto":
         res = auto_weights(problem, lset, ratio=w.ratio, mu_range=tuple(w.range), method=compiled.solver)
@@ -39,6 +40,6 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
         checks = limit_checks(sol.t, sol.du, lset)
         extra["hard"] = hard.report()  # no run times: reports are byte-identical across runs
     else:
-        sol = solve(problem, compiled.solver)
+        sol = solve_accepted(problem, compiled.solver)
         checks = limit_checks(sol.t, sol.du, lset)
     return problem, sol, checks, extra

@@ -34,7 +34,7 @@ from ..errors import ExprError, GltrackError, OptionError, SpecError, YamlError
 from ..gls.problem import TrackingProblem
 from .expr import evaluate
 from .located import format_loc, line_for, located_error
-from .schema import NAME_RE, AutoWeightsSpec, CraneModel, Spec, URScriptOptions, start_weights
+from .schema import NAME_RE, AutoWeightsSpec, CraneModel, Spec, URScriptOptions, start_weights, stencil_support
 from .yamlio import load_yaml
 
 __all__ = ["CompiledSpec", "load_spec", "parse_spec", "compile_spec", "validate_export", "parse_memory_budget",
@@ -302,20 +302,21 @@ def compile_spec(spec: Spec, lines: dict | None = None, source: str = "<spec>", 
     dwell = ref.dwell if isinstance(ref.dwell, list) else [ref.dwell, ref.dwell]
     with np.errstate(over="ignore"):  # an overflowing duration is refused below, with its figure
         duration = path_duration(W, V, dwell)
+    support = stencil_support(spec)
     ratio = duration / ref.dt if math.isfinite(duration) else math.inf
     # float until known to be small: 1e300 s at 1e-9 s, or an infinite duration, is no int
     n_est = int(math.ceil(ratio)) + 1 if ratio < 1e15 else ratio
     width = 2 * model.p + model.q
-    need = estimate_memory(n_est, width, spec.support, solver)
+    need = estimate_memory(n_est, width, support, solver)
     if not math.isfinite(need) or need > memory_budget:
         count = f"{n_est:,}" if isinstance(n_est, int) else f"{n_est:.3g}"
         raise located_error(source, lines, ("reference", "dt"),
                    f"the grid would have {count} samples ({duration:.6g} s at dt = {ref.dt:g} s), "
                    f"needing about {_size(need)}, over the {_size(memory_budget)} memory budget "
                    f"(--memory-budget or ${MEMORY_BUDGET_ENV})")
-    if n_est < spec.support:
+    if n_est < support:
         raise located_error(source, lines, ("reference", "dt"),
-                   f"the path has only {n_est} samples, fewer than the stencil support {spec.support}")
+                   f"the path has only {n_est} samples, fewer than the stencil support {support}")
     reference = sample_path(W, V, dwell, ref.dt)
     mus = start_weights(spec.weights)
     if mus[-1] <= 0:
@@ -336,7 +337,7 @@ def compile_spec(spec: Spec, lines: dict | None = None, source: str = "<spec>", 
                                f"unknown input axis {ax!r} (inputs: {', '.join(model.inputs)})")
     if spec.export is not None:
         validate_export(spec, model, reference, source, lines)
-    return TrackingProblem(model, reference, mus, spec.support)
+    return TrackingProblem(model, reference, mus, support)
 
 
 def validate_export(spec: Spec, model: LinearModel, reference: Reference, source: str = "<spec>",

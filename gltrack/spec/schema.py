@@ -18,7 +18,7 @@ from .located import Entry, NonNeg, Num, PerAxis, PosNum, Strict
 
 __all__ = ["Spec", "CraneModel", "CraneParams", "LinearModelSpec", "ReferenceSpec", "WeightsSpec",
            "AutoWeightsSpec", "LimitsSpec", "ExportSpec", "UnitsSpec", "FrameSpec", "TableOptions", "CamOptions",
-           "Ros2Options", "URScriptOptions", "NAME_RE", "IDENT_RE", "derivative_order", "start_weights",
+           "Ros2Options", "URScriptOptions", "NAME_RE", "IDENT_RE", "derivative_order", "stencil_support", "start_weights",
            "json_schema"]
 
 NAME_RE = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9._-]*$")
@@ -269,7 +269,8 @@ class Spec(Strict):
     weights: Weights
     limits: LimitsSpec = Field(default_factory=LimitsSpec)
     solver: Literal[SOLVERS] | None = Field(None, description=f"linear solver (default: {SOLVERS[0]})")
-    support: int = Field(DEFAULT_SUPPORT, description="stencil support length of D (odd, >= 2*m+1)")
+    support: int | None = Field(None, description=f"stencil support length of D (odd, >= 2*m+1); default "
+                                f"{DEFAULT_SUPPORT}, with a jerk weight (mu3) {DEFAULT_SUPPORT + 2}")
     error_estimate: bool | None = Field(None, description="estimate the discretisation error by a second solve "
                                         "with a longer stencil, and refuse unreliable setpoints (exit 3); "
                                         "default: on up to 200 000 samples")
@@ -284,8 +285,8 @@ class Spec(Strict):
 
     @field_validator("support")
     @classmethod
-    def _support(cls, v: int) -> int:
-        if v < 3 or v % 2 == 0 or v > MAX_SUPPORT:
+    def _support(cls, v: int | None) -> int | None:
+        if v is not None and (v < 3 or v % 2 == 0 or v > MAX_SUPPORT):
             raise ValueError(f"support must be an odd integer between 3 and {MAX_SUPPORT}")
         return v
 
@@ -297,18 +298,22 @@ class Spec(Strict):
     @model_validator(mode="after")
     def _weights_vs_support(self) -> "Spec":
         m = derivative_order(self.weights)
-        if self.support < 2 * m + 1:
+        if self.support is not None and self.support < 2 * m + 1:
             raise ValueError(f"support {self.support} is too short for derivative weights up to "
                              f"order {m}: needs >= {2 * m + 1}")
-        if m == 3 and self.support != 7:
-            # measured against tests/truth.py: with a jerk weight the 6th-derivative stencils of
-            # longer supports are unstable (0.07-0.5 m off at 10 ms, residuals still small)
-            raise ValueError(f"with a jerk weight (mu3) the support must be 7, got {self.support} "
-                             "(longer stencils for the 6th derivative are numerically unstable)")
         return self
 
 
 CraneModel.model_rebuild()
+
+
+def stencil_support(spec: Spec) -> int:
+    """The stencil support of ``spec``: as given, else the default for its derivative order
+    (the 6th-derivative stencil of a jerk weight needs two more points for the same order of
+    accuracy: 7 points make it second order, 9 fourth order)."""
+    if spec.support is not None:
+        return spec.support
+    return DEFAULT_SUPPORT if derivative_order(spec.weights) <= 2 else DEFAULT_SUPPORT + 2
 
 
 def derivative_order(weights) -> int:
