@@ -64,7 +64,7 @@ FUZZ_EXAMPLES ?= 2000
 KILL_ROUNDS   ?= 200
 fuzz: $(VENV)/.installed-test
 	GLTRACK_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) GLTRACK_KILL_ROUNDS=$(KILL_ROUNDS) \
-	  $(BIN)/python -m pytest tests/test_fuzz.py tests/test_faults.py --hypothesis-show-statistics
+	  $(BIN)/python -m pytest tests/cli/test_fuzz.py tests/io/test_faults.py --hypothesis-show-statistics
 
 clean:
 	rm -rf $(OUT) $(VENV)
