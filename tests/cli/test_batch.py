@@ -119,6 +119,7 @@ def _make(venv, specdir, out, *extra):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
 def test_make_programs_rebuilds_only_changed_specs(tmp_path, fake_venv):
     specdir = tmp_path / "specs"
@@ -148,6 +149,7 @@ def test_make_programs_rebuilds_only_changed_specs(tmp_path, fake_venv):
     assert before == {nm: (out / nm / "report.json").stat().st_mtime_ns for nm in ("a1", "a3")}
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
 def test_make_programs_gates_and_refuses_a_misnamed_spec(tmp_path, fake_venv):
     specdir = tmp_path / "specs"

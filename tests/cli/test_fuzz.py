@@ -38,6 +38,7 @@ SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, Heal
 SEEN: Counter = Counter()
 
 
+@pytest.mark.slow
 @settings(max_examples=examples(300), **SETTINGS)
 @given(invalid_spec())
 def test_invalid_mutations_are_exit_2_one_line_nothing_written(case):

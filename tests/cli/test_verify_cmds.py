@@ -16,6 +16,7 @@ from gltrack.io.outdir import load_output
 from gltrack.verify.simulate import simulate_spherical
 
 
+@pytest.mark.slow
 def test_verify_writes_json_plots_and_report(verified):
     folder, code = verified
     assert code == 0
@@ -50,6 +51,7 @@ def test_rerun_replaces_verify_files_and_compile_removes_them(tmp_path):
     assert not (folder / "verify.json").exists()  # new setpoints: the old verification no longer holds
 
 
+@pytest.mark.slow
 def test_compile_verify_option(tmp_path):
     spec = write_spec(tmp_path, SHORT_CRANE, "cv")
     assert invoke("compile", str(spec), "--out", str(tmp_path / "o"), "--verify", "-q").code == 0
@@ -154,6 +156,7 @@ def test_evaluate_aligns_time_and_reports_errors(tmp_path):
     assert (folder / "evaluate-aligned.csv").read_text().startswith("t_measured,t,measured_xL")
 
 
+@pytest.mark.slow
 def test_evaluate_simulated_measurement_with_noise_and_plots(tmp_path):
     folder = compile_to(tmp_path)
     csvp = tmp_path / "meas.csv"

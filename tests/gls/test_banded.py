@@ -133,6 +133,7 @@ def test_random_stable_systems_agree(seed):
     assert_agree(random_problem(seed))
 
 
+@pytest.mark.slow
 def test_same_system_as_assemble():
     """Row by row, the banded system is the scaled [G; E] of ``assemble``."""
     prob = paper(support=7, dt=0.02)
@@ -153,6 +154,7 @@ def test_same_system_as_assemble():
     assert np.abs(sig(K) - sig(K_ref)).max() < 1e-9
 
 
+@pytest.mark.slow
 def test_long_path_residuals():
     """n ~ 10^5: accuracy must not degrade with the length."""
     prob = paper(repeat=248)

@@ -162,6 +162,7 @@ def test_larger_mu_lowers_peak_acceleration_monotonically(paper_problem):
 
 
 RANDOM_CASES = [(2, 4, 2), (3, 4, 2), (6, 2, 1), (7, 4, 2), (8, 5, 2)]
+SLOW_TRUTH = {(2, 4, 2), (3, 4, 2)}  # the ZOH truth of these takes > 5 s
 
 
 def _random_problem(seed, p, q, support=7):
@@ -174,7 +175,8 @@ def _random_problem(seed, p, q, support=7):
     return TrackingProblem(model, ref, (3e-3, 1e-3), support), wps
 
 
-@pytest.mark.parametrize("seed,p,q", RANDOM_CASES)
+@pytest.mark.parametrize("seed,p,q", [pytest.param(*c, marks=pytest.mark.slow) if c in SLOW_TRUTH else c
+                                      for c in RANDOM_CASES])
 def test_random_stable_systems_against_zoh_truth(seed, p, q):
     prob, wps = _random_problem(seed, p, q)
     s = solve(prob)
@@ -186,7 +188,7 @@ def test_random_stable_systems_against_zoh_truth(seed, p, q):
     assert np.all(np.isfinite(s.u))
 
 
-@pytest.mark.parametrize("seed,p,q", [(5, 3, 1), (1, 3, 1), (4, 3, 1), (2, 4, 2)])
+@pytest.mark.parametrize("seed,p,q", [(5, 3, 1), (1, 3, 1), (4, 3, 1), pytest.param(2, 4, 2, marks=pytest.mark.slow)])
 def test_error_estimate_tracks_the_true_error(seed, p, q):
     """The a posteriori estimate (a second solve with a longer stencil) is within an order of
     magnitude of the error against the truth, on well and badly conditioned systems alike

@@ -53,6 +53,7 @@ def _check_out(out: Path) -> int:
     return n
 
 
+@pytest.mark.slow
 def test_sigkill_at_random_moments_leaves_only_complete_sets(tmp_path):
     rng = random.Random(7)
     out = tmp_path / "out"

@@ -5,7 +5,10 @@ from __future__ import annotations
 import json
 import re
 
+import pytest
 
+
+@pytest.mark.slow
 def test_report_html_is_self_contained(verified):
     folder, _ = verified
     html = (folder / "report.html").read_text()

@@ -2,6 +2,7 @@
 
 import json
 
+import pytest
 from support.cli import invoke
 from support.paper import ROOT
 
@@ -15,6 +16,7 @@ def _compile(tmp_path, text, name):
     return tmp_path / "out" / name
 
 
+@pytest.mark.slow
 def test_verify_reads_an_exported_stream_in_other_units(tmp_path):
     folder = _compile(tmp_path, ROBOT.replace("  units: {length: m, time: s}", "  units: {length: mm, time: ms}"),
                       "mm")
