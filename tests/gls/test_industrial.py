@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from support_industrial import CASES
-from truth import zoh_tracking
+from support.industrial import CASES
+from support.truth import zoh_tracking
 
 from gltrack.compile.compiler import compile_problem
 from gltrack.core.model import rest_state
