@@ -135,5 +135,4 @@ def test_exit_3_names_the_spec_in_a_batch(tmp_path):
     bad.write_text((TRAPS / "uncontrollable.yaml").read_text())
     code, _, err = invoke("compile", ROOT / "specs" / "paper-crane.yaml", bad, "--out", tmp_path / "o", "-q",
                           "--keep-going")
-    assert code == 3 and (err.startswith(f"gltrack: error: {bad}: the solve is inaccurate")
-                          or err.startswith(f"gltrack: error: {bad}: the discretised tracking problem is singular")), err
+    assert code == 3 and err.startswith(f"gltrack: error: {bad}: the tracked output b cannot be moved by the inputs"), err
