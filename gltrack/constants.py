@@ -8,7 +8,7 @@ from __future__ import annotations
 
 __all__ = [
     "QUANTITIES", "LIMIT_REL_TOL", "SOLVERS", "DEFAULT_SUPPORT", "MAX_SUPPORT",
-    "RESIDUAL_TOLERANCE", "BOUNDARY_TOLERANCE",
+    "RESIDUAL_TOLERANCE", "BOUNDARY_TOLERANCE", "LAMBDA_DT_MAX", "MAX_GRID_REFINEMENT",
     "DISCRETISATION_TOLERANCE", "ERROR_ESTIMATE_MAX_N", "DEFAULT_MU_RANGE", "MU_TOL",
     "DEFAULT_MEMORY_BUDGET", "MEMORY_BUDGET_ENV", "BANDED_STORE_ENV", "STAGE_PREFIX",
     "COMMAND_LINE", "EXPORT_FORMATS", "CARTESIAN_FORMATS", "UR_PERIOD", "MAX_STREAM_SAMPLES",
@@ -26,6 +26,13 @@ SOLVERS = ("banded", "sparse")
 DEFAULT_SUPPORT = 7
 #: the longest stencil the a posteriori error estimate uses
 MAX_SUPPORT = 15
+#: the largest |lambda| * dt (lambda: eigenvalues of the Euler-Lagrange system) the solve
+#: grid resolves; a coarser grid is refined internally (polynomial stencils cannot follow
+#: exp(lambda t) faster than that: measured, a 27 m crane with mu2 = 2e-5 s^2 solved at
+#: |lambda| dt = 4.5 gave spurious modes of 1e2..1e57 m with perfect residuals)
+LAMBDA_DT_MAX = 1.0
+#: at most this internal refinement; beyond it the weights are refused as too small for dt
+MAX_GRID_REFINEMENT = 16
 
 #: backward error or relative equation residual above which a solution is refused (exit 3);
 #: a backward-stable solve reaches ~1e-16, so this catches only a solve that went wrong

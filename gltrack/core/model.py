@@ -5,10 +5,12 @@ Pure math: arrays in, arrays out.  Shapes: ``A (p, p)``, ``B (p, q)``, ``C (r, p
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..constants import LAMBDA_DT_MAX
 from ..errors import IllPosedError
 
 __all__ = [
@@ -18,6 +20,7 @@ __all__ = [
     "AugmentedLayout",
     "rest_state",
     "uncontrollable_outputs",
+    "grid_refinement",
 ]
 
 
@@ -194,3 +197,14 @@ def uncontrollable_outputs(model: LinearModel, tol: float = 1e-9) -> tuple[list[
     else:
         rank = 0
     return dead, rank
+
+
+def grid_refinement(A: np.ndarray, B: np.ndarray, C: np.ndarray, mus: tuple[float, ...], dt: float) -> int:
+    """How many times finer than ``dt`` the grid must be to resolve the optimal motion: the
+    eigenvalues ``lambda`` of the Euler-Lagrange system (``M`` of :func:`augmented_system`) are
+    its exponents, and the stencils follow ``exp(lambda t)`` only up to
+    ``|lambda| dt <= LAMBDA_DT_MAX``.  Small weights on a slow machine (or a fast mode on a
+    coarse grid) need more; 1 for every case of the industrial suite."""
+    M, _, _ = augmented_system(A, B, C, mus)
+    lam = float(np.abs(np.linalg.eigvals(M)).max()) if M.size else 0.0
+    return max(1, math.ceil(lam * dt / LAMBDA_DT_MAX - 1e-9))

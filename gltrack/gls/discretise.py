@@ -20,7 +20,7 @@ corrections of the right-hand side.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
@@ -28,11 +28,12 @@ import scipy.sparse as sp
 
 from ..core.diffmat import differentiation_matrix, stencil_table
 from ..core.model import augmented_system, rest_state
+from ..core.reference import Reference
 from ..errors import IllPosedError
 from .problem import TrackingProblem
 
 __all__ = ["stencil_tables", "chain_matrices", "input_equation_coeffs", "kink_corrections",
-           "RestConditions", "rest_conditions"]
+           "RestConditions", "rest_conditions", "refine_reference"]
 
 
 @lru_cache(maxsize=64)
@@ -199,3 +200,18 @@ def _ramp_response_batch(M: np.ndarray, b: np.ndarray, tau: np.ndarray) -> np.nd
             idx, t, term, acc = idx[keep], t[keep], term[keep], acc[keep]
     out[idx] = acc
     return out
+
+
+
+
+
+def refine_reference(ref: Reference, k: int) -> Reference:
+    """The same piecewise-linear path on a grid ``k`` times finer (the same horizon)."""
+    n = (ref.n - 1) * k + 1
+    dt = ref.dt / k
+    t = np.arange(n) * dt
+    xi = np.broadcast_to(ref.xi[0], (n, ref.xi.shape[1])).copy()
+    if ref.kink_times is not None:
+        for tj, vj in zip(ref.kink_times, ref.kink_jumps):
+            xi += np.maximum(t - tj, 0.0)[:, None] * vj[None, :]
+    return replace(ref, t=t, xi=xi, dt=dt)

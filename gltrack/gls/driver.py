@@ -14,11 +14,25 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..constants import BOUNDARY_TOLERANCE, DISCRETISATION_TOLERANCE, MAX_SUPPORT, RESIDUAL_TOLERANCE, SOLVERS
-from ..core.model import rest_state, uncontrollable_outputs
+from ..constants import (
+    BOUNDARY_TOLERANCE,
+    DISCRETISATION_TOLERANCE,
+    LAMBDA_DT_MAX,
+    MAX_GRID_REFINEMENT,
+    MAX_SUPPORT,
+    RESIDUAL_TOLERANCE,
+    SOLVERS,
+)
+from ..core.model import grid_refinement, rest_state, uncontrollable_outputs
 from ..errors import IllPosedError, SolveError
 from .banded import solve_banded
-from .discretise import chain_matrices, input_equation_coeffs, kink_corrections, rest_conditions
+from .discretise import (
+    chain_matrices,
+    input_equation_coeffs,
+    kink_corrections,
+    refine_reference,
+    rest_conditions,
+)
 from .problem import Solution, TrackingProblem
 from .sparse import solve_sparse
 
@@ -31,10 +45,28 @@ DEFAULT_METHOD = SOLVERS[0]
 
 
 def solve(problem: TrackingProblem, method: str | None = None) -> Solution:
-    """Solve the GLS problem and unpack the named signals, with residual figures."""
+    """Solve the GLS problem and unpack the named signals, with residual figures.
+
+    Where the grid is too coarse for the optimal motion (:func:`~.discretise.grid_refinement`)
+    the problem is solved on a grid ``k`` times finer and every ``k``-th sample returned
+    (``residuals["grid_refinement"] = k``): positions, derivatives and states are those of the
+    finer solution at the requested instants."""
     method = method or DEFAULT_METHOD
     if method not in METHODS:
         raise ValueError(f"unknown solver {method!r}; choose one of {sorted(METHODS)}")
+    model, ref = problem.model, problem.reference
+    k = grid_refinement(model.A, model.B, model.C, problem.mus, ref.dt)
+    if k > MAX_GRID_REFINEMENT:
+        raise SolveError(
+            f"the grid is too coarse for these weights: the optimal motion has time constants down to "
+            f"{LAMBDA_DT_MAX * ref.dt / k:.3g} s, and dt = {ref.dt:g} s would have to be refined {k} times "
+            f"(at most {MAX_GRID_REFINEMENT}); use dt <= {LAMBDA_DT_MAX * ref.dt * MAX_GRID_REFINEMENT / k:.3g} s "
+            "or larger weights")
+    if k > 1:
+        fine = solve(replace(problem, reference=refine_reference(ref, k)), method)
+        res = dict(fine.residuals, grid_refinement=float(k))
+        return Solution(ref.t, fine.x[::k].copy(), fine.lam[::k].copy(), fine.u[::k].copy(),
+                        [d[::k].copy() for d in fine.du], res, fine.method)
     # The problem is linear and a constant reference c is tracked exactly by the rest state
     # (x_c, u_c) with lambda = 0, so solving for xi - xi(0) and adding the rest state of
     # xi(0) back is exact, and keeps roundoff relative to the motion, not to the offset

@@ -23,12 +23,13 @@ from ..constants import (
     BANDED_STORE_ENV,
     CARTESIAN_FORMATS,
     DEFAULT_MEMORY_BUDGET,
+    MAX_GRID_REFINEMENT,
     MAX_STREAM_SAMPLES,
     MEMORY_BUDGET_ENV,
     SOLVERS,
     UR_PERIOD,
 )
-from ..core.model import LinearModel, crane2d
+from ..core.model import LinearModel, crane2d, grid_refinement
 from ..core.reference import Reference, path_duration, sample_path, whole_ns
 from ..errors import ExprError, GltrackError, OptionError, SpecError, YamlError
 from ..gls.problem import TrackingProblem
@@ -307,7 +308,12 @@ def compile_spec(spec: Spec, lines: dict | None = None, source: str = "<spec>", 
     # float until known to be small: 1e300 s at 1e-9 s, or an infinite duration, is no int
     n_est = int(math.ceil(ratio)) + 1 if ratio < 1e15 else ratio
     width = 2 * model.p + model.q
-    need = estimate_memory(n_est, width, support, solver)
+    mus = start_weights(spec.weights)
+    # a grid too coarse for the optimal motion is refined inside the solve (gltrack.gls.driver.solve)
+    refine = 1
+    if not isinstance(spec.weights, AutoWeightsSpec) and mus[-1] > 0 and np.all(np.isfinite(model.A)):
+        refine = min(grid_refinement(model.A, model.B, model.C, mus, ref.dt), MAX_GRID_REFINEMENT)
+    need = estimate_memory(n_est * refine, width, support, solver)
     if not math.isfinite(need) or need > memory_budget:
         count = f"{n_est:,}" if isinstance(n_est, int) else f"{n_est:.3g}"
         raise located_error(source, lines, ("reference", "dt"),
@@ -318,7 +324,6 @@ def compile_spec(spec: Spec, lines: dict | None = None, source: str = "<spec>", 
         raise located_error(source, lines, ("reference", "dt"),
                    f"the path has only {n_est} samples, fewer than the stencil support {support}")
     reference = sample_path(W, V, dwell, ref.dt)
-    mus = start_weights(spec.weights)
     if mus[-1] <= 0:
         raise located_error(source, lines, ("weights", "mu2"),
                    "must be > 0: with no penalty on the input acceleration the optimal input is not unique "
