@@ -47,7 +47,7 @@ DEFAULT_METHOD = SOLVERS[0]
 def solve(problem: TrackingProblem, method: str | None = None) -> Solution:
     """Solve the GLS problem and unpack the named signals, with residual figures.
 
-    Where the grid is too coarse for the optimal motion (:func:`~.discretise.grid_refinement`)
+    Where the grid is too coarse for the optimal motion (:func:`~gltrack.core.model.grid_refinement`)
     the problem is solved on a grid ``k`` times finer and every ``k``-th sample returned
     (``residuals["grid_refinement"] = k``): positions, derivatives and states are those of the
     finer solution at the requested instants."""
