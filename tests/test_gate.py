@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from .gatehelp import reseal
 from .limhelp import paper_spec, read_setpoints, run_cli
 
 
@@ -28,18 +29,23 @@ def copy(folder, tmp_path):
 
 
 def edit_csv(folder, row, col, value):
+    """Edit setpoints.csv and reseal the manifest (else the manifest check says "changed"
+    first: these tests are about what the content checks find)."""
     path = folder / "setpoints.csv"
     lines = path.read_text().splitlines()
     parts = lines[row + 1].split(",")
     parts[col] = repr(float(value))
     lines[row + 1] = ",".join(parts)
     path.write_text("\n".join(lines) + "\n")
+    reseal(folder)
 
 
 def test_ok(written):
     code, out, err = run_cli("check", str(written))
     assert code == 0, out + err
-    assert "OK: 8 limit checks (per-axis; written columns exactly, central differences" in out
+    assert "OK: manifest, 2 streams (setpoints.csv, setpoints.json): grid, 16 limit checks (per-axis; " \
+        "written columns exactly, central differences within 1 %), rest at both ends, agreement with " \
+        "setpoints.csv" in out, out
 
 
 def test_column_violation(written, tmp_path):
@@ -47,7 +53,12 @@ def test_column_violation(written, tmp_path):
     edit_csv(f, 100, 3, 1.25)  # xT_vel
     code, out, _ = run_cli("check", str(f))
     assert code == 1
-    assert out.strip() == f"{f}: velocity xT: column xT_vel peak 1.25 > limit 1 at k=100 (t=2 s)"
+    lines = out.strip().splitlines()
+    assert lines[0] == f"{f}: setpoints.csv: velocity xT: column xT_vel peak 1.25 > limit 1 at k=100 (t=2 s)"
+    # and setpoints.json no longer agrees with it, at that sample
+    assert lines[1:] == [f"{f}: setpoints.json: sample k=100 (t=2 s): velocity of xT is {v} m/s, setpoints.csv "
+                         f"has 1.25 (1 sample disagrees, the largest by {abs(1.25 - float(v)):.3g} m/s at k=100; "
+                         "written precision 0)" for v in [lines[1].split(" is ")[1].split(" ")[0]]]
 
 
 def test_finite_difference_violation(written, tmp_path):
@@ -59,13 +70,14 @@ def test_finite_difference_violation(written, tmp_path):
     lines = out.strip().splitlines()
     assert any("acceleration xT: central difference of xT peak" in ln and "k=150" in ln for ln in lines)
     assert not any("column" in ln for ln in lines)
+    assert any(ln.startswith(f"{f}: setpoints.json: sample k=150") and "position of xT" in ln for ln in lines)
 
 
 def test_tighter_limit_without_report(written, tmp_path):
     f = copy(written, tmp_path)
-    (f / "report.json").unlink()
     spec = (f / "spec.yaml").read_text().replace("velocity: 1.0", "velocity: 0.3")
     (f / "spec.yaml").write_text(spec)
+    reseal(f)  # as if compiled from it: the hash check would (rightly) refuse the edited spec
     code, out, _ = run_cli("check", str(f))
     assert code == 1
     assert "velocity xT: column xT_vel peak" in out and "> limit 0.3" in out
@@ -74,9 +86,9 @@ def test_tighter_limit_without_report(written, tmp_path):
 
 def test_norm_mode(written, tmp_path):
     f = copy(written, tmp_path)
-    (f / "report.json").unlink()
     spec = (f / "spec.yaml").read_text().replace("{velocity: 1.0, acceleration: 8.0}", "{velocity: 0.6, norm: true}")
     (f / "spec.yaml").write_text(spec)
+    reseal(f)
     header, data = read_setpoints(f)
     speed = np.hypot(data[:, 3], data[:, 6])
     code, out, _ = run_cli("check", str(f))
@@ -86,9 +98,9 @@ def test_norm_mode(written, tmp_path):
 
 def test_position_violation(written, tmp_path):
     f = copy(written, tmp_path)
-    (f / "report.json").unlink()
     spec = (f / "spec.yaml").read_text().replace("acceleration: 8.0}", "acceleration: 8.0, position: {yT: [-1, 0.15]}}")
     (f / "spec.yaml").write_text(spec)
+    reseal(f)
     code, out, _ = run_cli("check", str(f))
     assert code == 1 and "position yT: position" in out and "outside [-1, 0.15]" in out
 
@@ -96,25 +108,34 @@ def test_position_violation(written, tmp_path):
 @pytest.mark.parametrize("damage, message", [
     ("rmdir", "no such output folder"),
     ("nospec", "no spec.yaml"),
-    ("nocsv", "no setpoints.csv"),
-    ("header", "setpoints.csv: header must be k,t then"),
-    ("nan", "setpoints.csv:3: non-finite value"),
-    ("text", "setpoints.csv:3: not a number"),
-    ("ragged", "setpoints.csv:3: 7 fields, expected 8"),
-    ("hash", "spec.yaml is not the spec report.json was computed from"),
+    ("nocsv", "setpoints.csv: missing (listed in report.json's manifest)"),
+    ("noreport", "report.json: missing: its manifest lists the files to check"),
+    ("header", "setpoints.csv: line 1: header must be k,t then"),
+    ("nan", "setpoints.csv: line 3: non-finite value"),
+    ("text", "setpoints.csv: line 3: not a number: 'x'"),
+    ("ragged", "setpoints.csv: line 3: 7 fields, expected 8"),
+    ("hash", "spec.yaml: is not the spec report.json was computed from"),
     ("badspec", "spec.yaml is not a valid spec"),
-    ("dt", "column t is not k * dt"),
+    ("dt", "setpoints.csv: sample k=1 (t=0.02 s, line 3): t is 0.02 s after t=0 s, expected 0.01 s"),
+    ("extra", "notes.txt: not written by gltrack compile"),
 ])
 def test_corrupt_folder_is_exit_2(written, tmp_path, damage, message):
+    """A missing or corrupt file is exit 2 with one line naming it, found by the content
+    checks even when the manifest was resealed to match (then it is the only line)."""
     f = copy(written, tmp_path)
     csv = f / "setpoints.csv"
     lines = csv.read_text().splitlines()
+    sealed = True
     if damage == "rmdir":
         shutil.rmtree(f)
     elif damage == "nospec":
         (f / "spec.yaml").unlink()
     elif damage == "nocsv":
         csv.unlink()
+        sealed = False
+    elif damage == "noreport":
+        (f / "report.json").unlink()
+        sealed = False
     elif damage == "header":
         csv.write_text("\n".join(["k,t,a,b,c,d"] + lines[1:]) + "\n")
     elif damage in ("nan", "text", "ragged"):
@@ -127,15 +148,33 @@ def test_corrupt_folder_is_exit_2(written, tmp_path, damage, message):
         csv.write_text("\n".join(lines) + "\n")
     elif damage == "hash":
         (f / "spec.yaml").write_text((f / "spec.yaml").read_text() + "# edited\n")
+        sealed = False
     elif damage == "badspec":
-        (f / "report.json").unlink()
         (f / "spec.yaml").write_text("model: 3\n")
     elif damage == "dt":
-        (f / "report.json").unlink()
         (f / "spec.yaml").write_text((f / "spec.yaml").read_text().replace("dt: 0.02", "dt: 0.01"))
+    elif damage == "extra":
+        (f / "notes.txt").write_text("hello\n")
+        sealed = False
+    if sealed and f.exists() and (f / "spec.yaml").exists() and damage != "badspec":
+        reseal(f)
     code, out, err = run_cli("check", str(f))
     assert code == 2, out + err
-    assert message in err and err.count("\n") == 1, err
+    errs = err.splitlines()
+    assert message in errs[0], err
+    assert all(ln.startswith("gltrack: error: ") for ln in errs), err
+    if damage not in ("dt", "noreport", "hash"):  # hash: setpoints.json names the old spec too
+        assert len(errs) == 1, err
+
+
+def test_edited_file_is_named_by_the_manifest(written, tmp_path):
+    f = copy(written, tmp_path)
+    edit = f / "trajectory.csv"
+    edit.write_text(edit.read_text().replace("\n1,", "\n1,0", 1))
+    code, out, err = run_cli("check", str(f))
+    assert code == 2 and err == (f"gltrack: error: {f}: trajectory.csv: changed since it was compiled: sha256 differs "
+                                 f"from report.json's manifest ({edit.stat().st_size} bytes, the manifest says "
+                                 f"{edit.stat().st_size - 1})\n"), err
 
 
 def test_bad_fd_tol(written):
@@ -231,6 +270,9 @@ def test_exported_stream_on_the_controller_cycle_is_gated(tmp_path, units):
     assert code == 0, (out, err)
     tight = text.replace("limits: {velocity: 1.0, acceleration: 8.0}", "limits: {velocity: 0.6, acceleration: 8.0}")
     (folder / "spec.yaml").write_text(tight)
-    (folder / "report.json").unlink()  # the hash check would (rightly) refuse the edited spec
+    reseal(folder)  # the hash check would (rightly) refuse the edited spec
     code, out, err = run_cli("check", str(folder))
-    assert code == 1 and "velocity xT" in out and "0.66" in out, (out, err)
+    assert code == 1 and "setpoints.csv: velocity xT" in out and "0.66" in out, (out, err)
+    # every stream is checked on its own: each one breaks the tighter limit
+    for name in ("setpoints.json", "cam.csv", "joint_trajectory.yaml", "multi_dof_trajectory.yaml", "program.script"):
+        assert f"{name}: velocity xT" in out, (name, out)

@@ -142,26 +142,40 @@ def check_cmd(
     fd_tol: Annotated[float, typer.Option("--fd-tol", help="Relative excess over a limit allowed for the "
                                           "central differences of the positions.")] = 0.01,
 ) -> None:
-    """Deployment gate: re-check written setpoints against the limits of the spec in the folder.
+    """Deployment gate: re-check every file a controller plays against the spec in the folder.
 
-    Independent of the solver: the written velocity/acceleration columns and central
-    differences of the written positions, per axis (or the norm with norm: true).  One line
-    per violation on stdout.  Exit 0: within limits; 1: a limit is violated; 2: a folder is
-    missing or corrupt.
+    Independent of the solver.  The manifest in report.json (size and sha256 of every
+    file), then each stream (setpoints.csv, setpoints.json, cam.csv, the ROS 2 and UR
+    files) re-read in its own units and frame: a complete uniform grid on its cycle, the
+    limits (the written columns, and central differences of the positions), rest at the
+    first and last waypoint, agreement with setpoints.csv.
+
+    One line per problem, naming the file and the sample.  Exit 0: everything holds; 1: a
+    limit, rest or agreement violation (stdout); 2: a folder or file is missing, unreadable,
+    incomplete or changed since it was compiled (stderr).
     """
+    from ..errors import GateError
     from ..verify.gate import check_folder
 
     if not (0 <= fd_tol < 1):
         raise SpecError(f"--fd-tol must be in [0, 1), got {fd_tol!r}", file=COMMAND_LINE)
     worst = ExitStatus.OK
     for folder in folders:
-        rep = check_folder(folder, fd_tol=fd_tol)
+        try:
+            rep = check_folder(folder, fd_tol=fd_tol)
+        except GateError as exc:
+            error_line(exc)
+            worst = max(worst, ExitStatus.INVALID_INPUT)
+            continue
         if rep.ok:
             typer.echo(rep.summary())
             continue
-        worst = max(worst, ExitStatus.LIMIT_VIOLATED)
-        for v in rep.violations:
-            typer.echo(v.line(rep.folder))
+        for code, line in rep.lines():
+            if code >= 2:
+                error_line(line)
+            else:
+                typer.echo(line)
+        worst = max(worst, ExitStatus(rep.exit_code))
     raise typer.Exit(int(worst))
 
 

@@ -14,6 +14,7 @@ from ..export.pipeline import export_files
 from ..gls.problem import TrackingProblem
 from ..io.atomic import atomic_output_dir
 from ..io.text import csv_text, json_dumps
+from .manifest import manifest
 
 if TYPE_CHECKING:
     from ..spec.build import CompiledSpec
@@ -78,17 +79,28 @@ def default_units(problem: TrackingProblem) -> dict[str, str]:
 
 
 def output_files(result: CompileResult, compiled: CompiledSpec) -> dict[str, str | bytes]:
+    """Every file of ``OUT/<name>/``; ``report.json`` is the compile's report plus the
+    ``manifest`` of all the other files (:mod:`gltrack.compile.manifest`)."""
     problem = compiled.problem
-    files = {
+    files: dict[str, str | bytes] = {
         "setpoints.csv": setpoints_csv(result),
         "trajectory.csv": trajectory_csv(result, problem),
         "setpoints.json": setpoints_json(result, problem, default_units(problem)),
-        "report.json": json_dumps(result.report),
         # the exact spec, so `gltrack check/verify OUT/<name>` need nothing else
         "spec.yaml": compiled.raw,
     }
+    n = len(result.solution.t)
+    grid = (n, 0.0, float(_times(np.array([n - 1]), result.report["dt"])[0]))
+    streams = {"setpoints.csv": grid, "trajectory.csv": grid, "setpoints.json": grid}
     if result.export is not None:  # the spec's export block: cycle, units, formats
-        files.update(export_files(result.export, problem.model.inputs, result.report))
+        exported = export_files(result.export, problem.model.inputs, result.report)
+        files.update(exported)
+        st = result.export.stream
+        for name in exported:
+            streams[name] = (st.n, float(st.t[0]), float(st.t[-1]))
+    report = dict(result.report)
+    report["manifest"] = manifest(files, streams)
+    files["report.json"] = json_dumps(report)
     return files
 
 
