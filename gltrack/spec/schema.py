@@ -328,4 +328,7 @@ def json_schema() -> dict:
     schema = Spec.model_json_schema()
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["title"] = "gltrack spec (version 1)"
+    # the documented short form `weights: auto` (the parser turns it into {mode: auto})
+    schema["properties"]["weights"]["oneOf"].append(
+        {"const": "auto", "description": "automatic weights: the smallest mu1 = mu2 meeting every limit"})
     return schema
