@@ -62,11 +62,11 @@ def test_base_specs_are_valid():
 
 def test_unknown_key_names_path_and_line():
     msg = err(BASE.replace("  dt: 0.01", "  dt: 0.01\n  dtt: 0.02"))
-    assert msg == "spec.yaml:7: reference.dtt: unknown key"
+    assert msg == "spec.yaml:7: reference.dtt: unknown key 'dtt' (did you mean 'dt'?)"
 
 
 def test_unknown_top_level_key():
-    assert "spec.yaml:12: limts: unknown key" == err(BASE + "limts: {velocity: 1}\n")
+    assert "spec.yaml:12: limts: unknown key 'limts' (did you mean 'limits'?)" == err(BASE + "limts: {velocity: 1}\n")
 
 
 def test_missing_key():

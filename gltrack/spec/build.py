@@ -7,6 +7,8 @@ is a string), and every error names the file, the key path and the YAML line.
 
 from __future__ import annotations
 
+import difflib
+import functools
 import hashlib
 import math
 import os
@@ -134,6 +136,87 @@ def _message(err: dict) -> str:
     return msg.removeprefix("Value error, ")
 
 
+#: the accepted forms of the keys that take more than one (a number or a list, ...)
+_FORMS = {
+    ("reference", "dwell"): "one number (s at rest at both ends) or a list of two [first, last]",
+    ("reference", "speeds"): "one number (m/s on every segment) or a list of numbers, one per segment",
+    ("limits", "velocity"): "a number (every axis) or a mapping {axis: number}",
+    ("limits", "acceleration"): "a number (every axis) or a mapping {axis: number}",
+    ("limits", "jerk"): "a number (every axis) or a mapping {axis: number}",
+}
+_FORM_OF = {"float_type": "a number", "float_parsing": "a number", "int_type": "an integer",
+            "list_type": "a list", "dict_type": "a mapping", "string_type": "a string"}
+
+
+def _forms(loc: tuple, branches: list[dict]) -> str:
+    got = _show(branches[0].get("input"))
+    if loc in _FORMS:
+        return f"must be {_FORMS[loc]}, got {got}"
+    forms = []
+    for e in branches:
+        typ = e.get("type", "")
+        ctx = e.get("ctx") or {}
+        if typ in ("too_short", "too_long"):
+            n = ctx.get("min_length", ctx.get("max_length"))
+            forms.append(f"a list of {'at least' if typ == 'too_short' else 'at most'} {n}")
+        else:
+            forms.append(_FORM_OF.get(typ, _message(e)))
+    return f"must be {' or '.join(dict.fromkeys(forms))}, got {got}"
+
+
+@functools.cache
+def _spec_schema() -> dict:
+    return Spec.model_json_schema(by_alias=True)
+
+
+def _keys_at(loc: tuple) -> list[str]:
+    """The keys the spec format allows in the mapping at ``loc`` (from its JSON Schema)."""
+    schema = _spec_schema()
+    defs = schema.get("$defs", {})
+
+    def resolve(node):
+        while isinstance(node, dict) and "$ref" in node:
+            node = defs.get(node["$ref"].split("/")[-1], {})
+        return node
+
+    nodes = [schema]
+    for part in loc:
+        nxt = []
+        for node in nodes:
+            node = resolve(node)
+            for alt in [node] + node.get("anyOf", []) + node.get("oneOf", []) + node.get("allOf", []):
+                alt = resolve(alt)
+                if isinstance(part, str) and part in alt.get("properties", {}):
+                    nxt.append(alt["properties"][part])
+                elif isinstance(part, str) and isinstance(alt.get("additionalProperties"), dict):
+                    nxt.append(alt["additionalProperties"])
+                elif isinstance(part, int) and "items" in alt:
+                    nxt.append(alt["items"])
+        nodes = nxt
+    keys: list[str] = []
+    for node in nodes:
+        node = resolve(node)
+        for alt in [node] + node.get("anyOf", []) + node.get("oneOf", []):
+            keys += list(resolve(alt).get("properties", {}))
+    return list(dict.fromkeys(keys))
+
+
+def _unknown_key(loc: tuple, errs: list[dict]) -> str:
+    """``unknown key 'waypionts' (did you mean 'waypoints'?)``."""
+    key = str(loc[-1])
+    parent = loc[:-1]
+    missing = [str(_clean_loc(e["loc"])[-1]) for e in errs
+               if e.get("type") == "missing" and _clean_loc(e["loc"])[:-1] == parent]
+    allowed = missing + [k for k in _keys_at(parent) if k not in missing]
+    close = difflib.get_close_matches(key, missing, n=1, cutoff=0.6) or \
+        difflib.get_close_matches(key, allowed, n=1, cutoff=0.6)
+    if close:
+        return f"unknown key {key!r} (did you mean {close[0]!r}?)"
+    if allowed:
+        return f"unknown key {key!r} (allowed here: {', '.join(allowed)})"
+    return f"unknown key {key!r}"
+
+
 def _show(v: Any) -> str:
     s = repr(v)
     return s if len(s) <= 60 else s[:57] + "..."
@@ -154,9 +237,20 @@ def parse_spec(text: str | bytes, source: str = "<spec>") -> tuple[Spec, dict[tu
         # the most specific error: within a union, the branch that matched the input's shape
         # reports the deepest location (speeds: [0.25, 0] -> speeds[1], not "not a number")
         depth = max(len(_clean_loc(e["loc"])) for e in errs)
-        err = next(e for e in errs if len(_clean_loc(e["loc"])) == depth)
+        deepest = [e for e in errs if len(_clean_loc(e["loc"])) == depth]
+        # a misspelt key is reported as itself (with the likely key), not as the key it lacks
+        err = next((e for e in deepest if e.get("type") == "extra_forbidden"), deepest[0])
         loc = _clean_loc(err["loc"])
-        raise SpecError(_message(err), file=source, path=format_loc(loc) or None,
+        msg = _message(err)
+        if err.get("type") == "extra_forbidden":
+            msg = _unknown_key(loc, errs)
+        elif err.get("type") == "union_tag_invalid":
+            loc = loc + ("type",)  # on the line of the type, not of the model
+        else:
+            branches = [e for e in deepest if _clean_loc(e["loc"]) == loc]
+            if len(branches) > 1:  # a union (a number or a list): list the accepted forms
+                msg = _forms(loc, branches)
+        raise SpecError(msg, file=source, path=format_loc(loc) or None,
                         line=line_for(lines, loc)) from None
     except RecursionError:
         raise SpecError("spec nested too deeply", file=source) from None
