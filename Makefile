@@ -30,15 +30,19 @@ $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install -q -e .
 	touch $@
 
+# the test and bench installs include gltrack itself; they create .installed when missing but
+# never make it newer (it is a prerequisite of every program: touching it rebuilds them all)
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install -q -e '.[test]'
-	touch $@ $(VENV)/.installed
+	touch $@
+	test -f $(VENV)/.installed || touch $(VENV)/.installed
 
 venv: $(VENV)/.installed
 
 $(VENV)/.installed-bench: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install -q -e '.[bench]'
-	touch $@ $(VENV)/.installed
+	touch $@
+	test -f $(VENV)/.installed || touch $(VENV)/.installed
 
 bench: $(VENV)/.installed-bench
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python bench/bench.py $(BENCH_ARGS)
@@ -54,7 +58,10 @@ $(OUT)/%/report.json: $(SPECDIR)/%.yaml $(GLTRACK_SOURCES) $(VENV)/.installed
 	@echo "gltrack compile $<"
 	@rc=0; $(GLTRACK) compile $< --out $(OUT) --quiet || rc=$$?; \
 	if [ $$rc -gt 1 ]; then exit $$rc; fi; \
-	test -f $@ || { echo "$<: make programs needs the spec's name: to equal its file name ($*)" >&2; exit 2; }
+	if [ ! -f $@ ] && [ $$rc -eq 1 ]; then \
+	  echo "$<: gltrack compile exited 1 and wrote nothing: the limits cannot be met (the line above says which)" >&2; \
+	  exit 1; fi; \
+	test -f $@ || { echo "$<: compiled, but not into $(OUT)/$*/: make programs needs the spec's name: to equal its file name ($*)" >&2; exit 2; }
 
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest
