@@ -99,31 +99,48 @@ def compile_cmd(
     raise typer.Exit(int(worst))
 
 
-def _summary(rows) -> None:
-    from rich.console import Console
+def _peak_limit(checks) -> str:
+    """``peak/limit`` of the worst axis (the largest peak / limit), ``peak`` when unlimited."""
+    if not checks:
+        return "-"
+    worst = max(checks, key=lambda c: c.peak / c.limit if c.limit else 0.0)
+    peak = max(c.peak for c in checks)
+    return f"{worst.peak:.3g}/{worst.limit:.3g}" if worst.limit else f"{peak:.3g}"
+
+
+def summary_table(rows, width: int | None = None):
+    """The compile summary: fits 80 columns (names never cut, numbers never cut), with units;
+    ``samples`` counts the setpoint stream written (the export's cycle when resampled)."""
+    from rich import box
     from rich.table import Table
 
-    table = Table(title="gltrack compile", show_lines=False)
-    for col, just in (("spec", "left"), ("n", "right"), ("rms err", "right"), ("max err", "right"),
-                      ("peak vel / limit", "right"), ("peak acc / limit", "right"), ("time [s]", "right"),
-                      ("status", "left")):
-        table.add_column(col, justify=just)
+    table = Table(title="gltrack compile", box=box.SIMPLE_HEAD, pad_edge=False, padding=(0, 1), collapse_padding=True,
+                  width=width,
+                  caption="samples: rows of setpoints.csv (on the export cycle when resampled); err: tracking "
+                          "error rms/max in mm; vel, acc: peak/limit of the worst axis in m/s, m/s² (the model's "
+                          "units for type: linear)", caption_justify="left")
+    table.add_column("spec", justify="left", overflow="fold")  # a long name wraps, never cut
+    for col in ("samples", "err mm", "vel m/s", "acc m/s²", "time s"):
+        table.add_column(col, justify="right", no_wrap=True)
+    table.add_column("status", justify="left", no_wrap=True)
     for path, data, status in rows:
         if data is None:
-            table.add_row(path, "-", "-", "-", "-", "-", "-", "[red]ERROR[/red]")
+            table.add_row(path, "-", "-", "-", "-", "-", "[red]ERROR[/red]")
             continue
         compiled, result, elapsed = data
-        cells = []
-        for q in ("velocity", "acceleration"):
-            checks = [c for c in result.limits if c.quantity == q]
-            worst = max(checks, key=lambda c: c.peak / c.limit if c.limit else 0.0)
-            peak = max(c.peak for c in checks)
-            cells.append(f"{peak:.4g} / {worst.limit:.4g}" if worst.limit else f"{peak:.4g} / -")
+        rep = result.report
+        cells = [_peak_limit([c for c in result.limits if c.quantity == q]) for q in ("velocity", "acceleration")]
         m = result.metrics
-        table.add_row(compiled.name, str(result.report["n"]), f"{m['rms_error']:.3e}", f"{m['max_error']:.3e}",
-                      cells[0], cells[1], f"{elapsed:.3f}",
+        err = f"{1e3 * m['rms_error']:.3g}/{1e3 * m['max_error']:.3g}"
+        table.add_row(compiled.name, str(rep.get("samples", rep["n"])), err, cells[0], cells[1], f"{elapsed:.2f}",
                       "[green]OK[/green]" if status == ExitStatus.OK else "[red]FAIL[/red]")
-    Console(stderr=False, highlight=False, width=None if sys.stdout.isatty() else 140).print(table)
+    return table
+
+
+def _summary(rows) -> None:
+    from rich.console import Console
+
+    Console(stderr=False, highlight=False, width=None if sys.stdout.isatty() else 100).print(summary_table(rows))
 
 
 @app.command("schema")

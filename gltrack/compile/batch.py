@@ -72,5 +72,9 @@ def compile_one(path: str | Path, out: str | Path, solver: str | None, raise_err
                        [f"{path}: internal error: {type(exc).__name__}: {exc} (run with --traceback for details)"])
     status = ExitStatus.OK if result.ok else ExitStatus.LIMIT_VIOLATED
     msgs = [violation_message(str(path), c) for c in result.limits if not c.ok]
-    brief = BriefResult(list(result.limits), dict(result.metrics), {"n": result.report["n"]})
+    rep = result.report
+    ex = rep.get("export") or {}
+    brief = BriefResult(list(result.limits), dict(result.metrics),
+                        {"n": rep["n"], "dt": rep["dt"], "model": rep.get("model"),
+                         "samples": ex.get("samples", rep["n"]), "cycle": ex.get("cycle", rep["dt"])})
     return Outcome(str(path), int(status), msgs, (BriefCompiled(compiled.name), brief, time.perf_counter() - t0))
