@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from typer.core import TyperCommand, TyperGroup
 
 from .._version import __version__
 from ..constants import COMMAND_LINE, SOLVERS
@@ -21,13 +22,48 @@ from .console import error_line
 from .verify_cmds import register as register_verify
 from .verify_cmds import verify_after_compile
 
+
+class _FlagsShowNoValue:
+    """Flags (``--help``, ``--version``, ``--quiet`` ...) take no value: show none (typer's
+    rich help would show them as taking a ``<bool>``)."""
+
+    def get_params(self, ctx):
+        params = super().get_params(ctx)
+        for p in params:
+            if getattr(p, "is_flag", False) and getattr(p, "metavar", None) is None:
+                p.metavar = ""
+        return params
+
+
+class GltrackGroup(_FlagsShowNoValue, TyperGroup):
+    pass
+
+
+class GltrackCommand(_FlagsShowNoValue, TyperCommand):
+    pass
+
+
 app = typer.Typer(
     name="gltrack",
     help="Batch trajectory compiler for optimal path tracking (Global Least Squares).",
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    # plain text: brackets in help texts ('gltrack[mujoco]') are not markup, and a docstring's
+    # line breaks are joined into paragraphs instead of breaking lines mid-sentence
+    rich_markup_mode=None,
+    context_settings={"max_content_width": 1000},  # wrap at the terminal's width, not at 80
+    cls=GltrackGroup,
 )
+_command = app.command
+
+
+def _gltrack_command(*args, **kwargs):
+    kwargs.setdefault("cls", GltrackCommand)
+    return _command(*args, **kwargs)
+
+
+app.command = _gltrack_command  # every command, here and in verify_cmds, shows flags as flags
 
 _state = {"traceback": False}
 
@@ -57,7 +93,7 @@ def describe_error(exc: GltrackError) -> str:
 
 @app.command("compile")
 def compile_cmd(
-    specs: Annotated[list[Path], typer.Argument(help="Spec files (YAML).", show_default=False)],
+    specs: Annotated[list[Path], typer.Argument(help="Spec files (YAML).", show_default=False, metavar="SPEC")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("out"),
     solver: Annotated[Optional[str], typer.Option("--solver", help=f"{' or '.join(SOLVERS)} (default {SOLVERS[0]}).")] = None,
     keep_going: Annotated[bool, typer.Option("--keep-going", "-k",
@@ -155,7 +191,7 @@ def schema_cmd() -> None:
 
 @app.command("check")
 def check_cmd(
-    folders: Annotated[list[Path], typer.Argument(help="Output folders OUT/<name>.", show_default=False)],
+    folders: Annotated[list[Path], typer.Argument(help="Output folders OUT/<name>.", show_default=False, metavar="OUT/NAME")],
     fd_tol: Annotated[float, typer.Option("--fd-tol", help="Relative excess over a limit allowed for the "
                                           "central differences of the positions.")] = 0.01,
 ) -> None:

@@ -143,6 +143,7 @@ def register(app: typer.Typer, state: dict, describe_error: Callable[[GltrackErr
     @app.command("verify")
     def verify_cmd(
         folders: Annotated[list[Path], typer.Argument(help="Output folders OUT/<name> written by gltrack compile.",
+                                                      metavar="OUT/NAME",
                                                       show_default=False)],
         interp: Annotated[str, typer.Option("--interp", help="How the controller interpolates the setpoints: "
                                             "linear, cubic (pos/vel) or quintic (pos/vel/acc).")] = "quintic",
@@ -190,9 +191,10 @@ def register(app: typer.Typer, state: dict, describe_error: Callable[[GltrackErr
     @app.command("evaluate")
     def evaluate_cmd(
         folder: Annotated[Path, typer.Argument(help="Output folder OUT/<name> written by gltrack compile.",
-                                               show_default=False)],
+                                               metavar="OUT/NAME", show_default=False)],
         measured: Annotated[Path, typer.Argument(help="CSV of measured outputs: t and one column per tracked "
-                                                 "output (e.g. t,xL,yL).", show_default=False)],
+                                                 "output (e.g. t,xL,yL).", metavar="MEASURED.CSV",
+                                                 show_default=False)],
         offset: Annotated[str, typer.Option("--offset", help="Time offset (s) subtracted from the measured t: "
                                             "auto (cross-correlation), none, or seconds.")] = "auto",
         max_offset: Annotated[float, typer.Option("--max-offset", help="Largest offset (s) auto searches.")] = 2.0,
