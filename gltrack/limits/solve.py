@@ -5,16 +5,48 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
 from ..gls.driver import solve
 from ..gls.problem import Solution, TrackingProblem
 from .auto import auto_weights
 from .checks import LimitCheck, limit_checks, limit_set
-from .hard import solve_hard
+from .hard import build_qp, solve_hard
 
 if TYPE_CHECKING:
     from ..spec.build import CompiledSpec
 
-__all__ = ["solve_for_limits"]
+__all__ = ["solve_for_limits", "kkt_condition_estimate"]
+
+
+def kkt_condition_estimate(problem: TrackingProblem, lset, sol: Solution) -> float:
+    """1-norm condition estimate (Hager–Higham, ``onenormest`` of the system and of its
+    inverse) of the QP's KKT system at the solution: ``[P Aᵀ; A 0]`` with ``A`` the equality
+    rows and the inequality rows active at the solution (the system the polished solution
+    solves).  Norm limits (cones) are left out.  NaN when it cannot be estimated."""
+    qp = build_qp(problem, lset)
+    v = np.concatenate([sol.x.ravel(), sol.u.ravel()])
+    rows = [qp.Aeq]
+    if qp.Ain.shape[0]:
+        slack = qp.bin - qp.Ain @ v
+        active = np.flatnonzero(np.abs(slack) <= 1e-8 * np.maximum(1.0, np.abs(qp.bin)))
+        if len(active):
+            rows.append(qp.Ain[active])
+    A = sp.vstack(rows).tocsr()
+    K = sp.bmat([[qp.P, A.T], [A, None]], format="csc")
+    state = np.random.get_state()  # onenormest draws random start vectors: keep reports reproducible
+    try:
+        np.random.seed(12345)
+        lu = spla.splu(K)
+        n = K.shape[0]
+        inv = spla.LinearOperator((n, n), matvec=lu.solve, rmatvec=lambda b: lu.solve(b, trans="T"), dtype=float)
+        return float(spla.onenormest(K) * spla.onenormest(inv))
+    except (RuntimeError, ValueError):  # singular or not factorable: no estimate
+        return float("nan")
+    finally:
+        np.random.set_state(state)
 
 
 def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution, list[LimitCheck], dict]:
@@ -37,6 +69,7 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
         hard = solve_hard(problem, lset)
         sol = hard.solution
         checks = limit_checks(sol.t, sol.du, lset)
+        sol.residuals["condition_estimate"] = kkt_condition_estimate(problem, lset, sol)
         extra["hard"] = hard.report()  # no run times: reports are byte-identical across runs
     else:
         sol = solve(problem, compiled.solver)
