@@ -75,6 +75,36 @@ _SIM_COLS = [("max_dev_reference", "max dev ref [m]"), ("rms_dev_reference", "rm
              ("residual_dev", "residual dev [m]")]
 
 
+_UNITS = {"velocity": "m/s", "acceleration": "m/s²", "jerk": "m/s³", "position": "m"}
+
+
+def _weights_text(w: dict) -> str:
+    """The weights in words (never a raw dict): ``mu1 = 0.0016, mu2 = 0.0016 (automatic:
+    ratio 1, 10 solves; binding: acceleration of xT at t = 3.11 s, peak 2.987 against 3 m/s²)``."""
+    if not isinstance(w, dict):
+        return _e(w)
+    mus = ", ".join(f"{k} = {_num(w[k])}" for k in ("mu1", "mu2", "mu3") if k in w)
+    if w.get("mode") != "auto":
+        return mus
+    extra = [f"ratio mu1/mu2 = {_num(w.get('ratio'))}", f"{_e(w.get('solves'))} solves"]
+    b = w.get("binding")
+    if isinstance(b, dict):
+        unit = _UNITS.get(b.get("quantity"), "")
+        extra.append(f"binding limit: {_e(b.get('quantity'))} of {_e(b.get('axis'))} at t = {_num(b.get('t'))} s, "
+                     f"peak {_num(b.get('peak'))} against {_num(b.get('limit'))} {unit}")
+    return f"{mus} (automatic, the smallest meeting every limit: {'; '.join(extra)})"
+
+
+def _peak_limit(peak, limit, unit: str = "") -> str:
+    """``peak / limit unit``, as the compile table writes it; over the limit in red with the factor."""
+    if limit is None:
+        return f"{_num(peak)} / – {unit}".rstrip()
+    text = f"{_num(peak)} / {_num(limit)} {unit}".rstrip()
+    if limit and peak > limit * (1 + 1e-9):
+        return f'<span class="fail">{text} (exceeds the limit {peak / limit:.3g}×)</span>'
+    return text
+
+
 def build_report(files: dict[str, bytes | str]) -> str:
     """The HTML text for the output folder whose files (name -> content) are ``files``."""
     rep = _json(files, "report.json") or {}
@@ -93,13 +123,23 @@ def build_report(files: dict[str, bytes | str]) -> str:
     m = rep.get("metrics", {})
     parts.append(f"<h2>Compile {_status(rep.get('ok'))}</h2>")
     w = rep.get("weights", {})
-    parts.append("<p>weights: " + ", ".join(f"{_e(k)} = {_num(v)}" for k, v in w.items()) + "; predicted tracking "
+    parts.append("<p>weights: " + _weights_text(w) + "; predicted tracking "
                  f"error rms {_num(m.get('rms_error'))}, max {_num(m.get('max_error'))}"
                  + (f"; max tilt {_num(m.get('max_tilt_deg'))}°" if m.get("max_tilt_deg") is not None else "")
                  + ".</p>")
-    rows = [[_e(c["axis"]), _e(c["quantity"]), _num(c["peak"]), _num(c["limit"]), _num(c["t"]),
-             _status(c["ok"]) if c["limit"] is not None else "–"] for c in rep.get("limits", [])]
-    parts.append(_table(["axis", "quantity", "peak", "limit", "at t [s]", "status"], rows, left=2))
+    ex = rep.get("export") or {}
+
+    def where(c: dict) -> str:
+        if c.get("stream") == "cycle":
+            return f"controller stream ({_num(c.get('cycle', ex.get('cycle')))} s cycle)"
+        return f"solve grid ({_num(rep.get('dt'))} s)"
+
+    rows = [[_e(c["axis"]), _e(c["quantity"]), where(c), _peak_limit(c["peak"], c["limit"], _UNITS.get(c["quantity"], "")),
+             _num(c["t"]), _status(c["ok"]) if c["limit"] is not None else "–"] for c in rep.get("limits", [])]
+    if any(c.get("stream") == "cycle" for c in rep.get("limits", [])):
+        parts.append("<p>Each limit is checked twice: on the solve grid, and on the stream resampled to the "
+                     "controller cycle (between grid samples its peaks can be slightly higher).</p>")
+    parts.append(_table(["axis", "quantity", "checked on", "peak / limit", "at t [s]", "status"], rows, left=3))
 
     if ver:
         parts.append(f"<h2>Verification {_status(ver.get('ok'))}</h2>")
@@ -124,37 +164,66 @@ def build_report(files: dict[str, bytes | str]) -> str:
             parts.append("<h2>GLS against input shaping</h2><p>The baselines send the reference path, shaped with a "
                          "ZV or ZVD shaper tuned to the nominal pendulum, directly as trolley command. Peaks are of the "
                          "sampled command's derivatives (the same differentiation as the GLS setpoints).</p>")
+            def worst(checks: list[dict], q: str) -> str:
+                cs = [c for c in checks if c["quantity"] == q]
+                if not cs:
+                    return "–"
+                c = max(cs, key=lambda c: c["peak"] / c["limit"] if c["limit"] else 0.0)
+                return _peak_limit(c["peak"], c["limit"], _UNITS[q])
+
+            grid = [c for c in rep.get("limits", []) if c.get("stream") != "cycle"]
             rows = []
             for s, met in ver.get("simulators", {}).items():
                 rows.append([f"GLS ({_e(s)})"] + [_num(met.get(k)) for k, _ in _SIM_COLS[:2]]
-                            + [_num(met.get(k)) for k, _ in _SIM_COLS[3:6]] + ["0", "–"])
+                            + [_num(met.get(k)) for k, _ in _SIM_COLS[3:6]] + ["0", worst(grid, "velocity"),
+                                                                                worst(grid, "acceleration")])
+            broken = []
             for k, b in base.items():
-                peak = max((c["peak"] / c["limit"] for c in b["limits"] if c["quantity"] == "acceleration"
-                            and c["limit"]), default=None)
+                if not b.get("within_limits", True):
+                    broken.append(k.upper())
                 for s, met in b["simulators"].items():
                     rows.append([f"{_e(k.upper())} ({_e(s)})"] + [_num(met.get(c)) for c, _ in _SIM_COLS[:2]]
                                 + [_num(met.get(c)) for c, _ in _SIM_COLS[3:6]]
-                                + [_num(b["shaper"]["delay_s"]), _num(peak, "{:.3g}")])
+                                + [_num(b["shaper"]["delay_s"]), worst(b["limits"], "velocity"),
+                                   worst(b["limits"], "acceleration")])
             parts.append(_table(["command (simulator)"] + [h for _, h in _SIM_COLS[:2]] + [h for _, h in _SIM_COLS[3:6]]
-                                + ["shaper delay [s]", "peak acc / limit"], rows))
+                                + ["shaper delay [s]", "peak vel / limit", "peak acc / limit"], rows))
+            if broken:
+                parts.append(f'<p class="fail">{_e(" and ".join(broken))}: the shaped command breaks the machine '
+                             "limits (marked above): it could not be played as it is.</p>")
         for png in ver.get("plots", []):
             parts.append(_img(files, png, png))
         for sw in ver.get("sweeps", []):
-            parts.append(f"<h2>Sensitivity: {_e(sw['param'])} (nominal {_num(sw['nominal'])})</h2>")
-            header = [sw["param"]] + (["mismatch"] if sw.get("relative") is not None else [])
+            unit = {"length": " m", "mass": " kg", "damping": " kg/s", "gravity": " m/s²"}.get(sw["param"], "")
+            parts.append(f"<h2>Sensitivity: {_e(sw['param'])} (nominal {_num(sw['nominal'])}{unit})</h2>")
+            header = [f"{sw['param']} [{unit.strip()}]" if unit else sw["param"]] + \
+                (["mismatch"] if sw.get("relative") is not None else [])
             cols = []
             for label, per in [("GLS", sw["gls"])] + [(k.upper(), v) for k, v in sw.get("baselines", {}).items()]:
                 for s, rws in per.items():
                     cols.append((f"{label} {s}", rws))
             for lab, _ in cols:
                 header += [f"{lab}: max dev ref [m]", f"{lab}: residual sway [°]"]
+            sway_tol = tol.get("sway_deg")
             rows = []
+            over = []
             for i, v in enumerate(sw["values"]):
-                row = [_num(v)] + ([f"{sw['relative'][i] * 100:+.1f}%"] if sw.get("relative") is not None else [])
-                for _, rws in cols:
-                    row += [_num(rws[i]["max_dev_reference"]), _num(rws[i]["residual_sway_deg"])]
+                mismatch = f"{sw['relative'][i] * 100:+.1f}%" if sw.get("relative") is not None else None
+                row = [_num(v)] + ([mismatch] if mismatch is not None else [])
+                for lab, rws in cols:
+                    sway = rws[i]["residual_sway_deg"]
+                    cell = _num(sway)
+                    if sway_tol is not None and sway is not None and sway > sway_tol:
+                        cell = f'<span class="fail">{cell}</span>'
+                        if lab.startswith("GLS"):
+                            over.append(f"{lab} {sway:.3g}° at {sw['param']} = {v:.4g}"
+                                        + (f" ({mismatch})" if mismatch else ""))
+                    row += [_num(rws[i]["max_dev_reference"]), cell]
                 rows.append(row)
             parts.append(_table(header, rows))
+            if over:
+                parts.append(f'<p class="fail">The GLS residual sway exceeds the {_num(sway_tol)}° tolerance: '
+                             f"{_e('; '.join(over))}.</p>")
 
     if ev:
         parts.append(f"<h2>Measured data {_status(ev.get('ok'))}</h2>")
