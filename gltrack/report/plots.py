@@ -15,7 +15,22 @@ __all__ = ["verify_plots", "evaluate_plots"]
 
 _COLORS = {"reference": "black", "prediction": "tab:blue", "trolley": "0.55", "linear": "tab:cyan",
            "spherical": "tab:red", "mujoco": "tab:green", "measured": "tab:purple"}
+#: a baseline command has its own colour (the GLS run keeps the simulator colours above)
+_BASE_COLORS = {"zv": "tab:orange", "zvd": "tab:olive"}
 _BASE_STYLES = {"zv": (0, (4, 2)), "zvd": (0, (1, 1.5))}
+#: a baseline's simulator is told by its marker-less line style: linear thin, others normal
+_SIM_WIDTH = {"linear": 0.8, "spherical": 1.1, "mujoco": 1.1}
+#: units of the crane parameters (sweeps)
+_PARAM_UNITS = {"length": "m", "mass": "kg", "damping": "kg/s", "gravity": "m/s²"}
+
+
+def _corners(waypoints, max_corners: int = 6) -> list[np.ndarray]:
+    """The distinct waypoints of the path (where everything happens), in the order visited."""
+    out: list[np.ndarray] = []
+    for p in np.asarray(waypoints, dtype=float):
+        if all(np.linalg.norm(p - q) > 1e-9 for q in out):
+            out.append(p)
+    return out[:max_corners]
 
 
 def _mpl():
@@ -57,26 +72,54 @@ def verify_plots(result) -> dict[str, bytes]:
 
     # 1. the path: in the plane for two tracked outputs, else each output over time
     if model.r == 2:
-        fig, ax = plt.subplots(figsize=(9, 5.5))
-        ax.plot(out.ref[:, 0], out.ref[:, 1], color=_COLORS["reference"], ls="--", lw=1.2, label="reference")
-        ax.plot(out.predicted_outputs[:, 0], out.predicted_outputs[:, 1], color=_COLORS["prediction"], lw=1.2,
-                label="predicted load (GLS)")
+        corners = _corners(out.compiled.spec.reference.waypoints)
+        nc = len(corners)
+        fig = plt.figure(figsize=(12, 9.5))
+        gs = fig.add_gridspec(2, max(nc, 1), height_ratios=[2.0, 1.15], hspace=0.25, wspace=0.25)
+        ax = fig.add_subplot(gs[0, :])
+        zooms = [fig.add_subplot(gs[1, i]) for i in range(nc)]
+        pred = out.predicted_outputs
+        # the zoom: a few times the GLS deviation from the reference, at least 5 mm
+        dev = [float(np.abs(pred - out.ref).max())] + [float(np.abs(res.y[:n] - out.ref).max())
+                                                        for res in gls.sims.values()]
+        half = max(2.5 * max(dev), 0.005)
+        curves = [(out.ref[:, 0], out.ref[:, 1], dict(color=_COLORS["reference"], ls="--", lw=1.2), "reference"),
+                  (pred[:, 0], pred[:, 1], dict(color=_COLORS["prediction"], lw=2.2, alpha=0.45),
+                   "predicted load (GLS)")]
         if crane:
-            ax.plot(out.pos[:, 0], out.pos[:, 1], color=_COLORS["trolley"], lw=1.0, label="trolley (setpoints)")
-        for s, res in gls.sims.items():
-            ax.plot(res.y[:n, 0], res.y[:n, 1], color=_COLORS.get(s), lw=0.9, alpha=0.9, label=f"simulated: {s}")
+            curves.append((out.pos[:, 0], out.pos[:, 1], dict(color=_COLORS["trolley"], lw=0.9), "trolley (setpoints)"))
+        for s_, res in gls.sims.items():
+            curves.append((res.y[:n, 0], res.y[:n, 1], dict(color=_COLORS.get(s_), lw=_SIM_WIDTH.get(s_, 1.0)),
+                           f"GLS simulated: {s_}"))
         for k, rs in result.baselines.items():
-            s = "spherical" if "spherical" in rs.sims else "linear"
-            res = rs.sims[s]
-            m = len(rs.t)
-            ax.plot(res.y[:m, 0], res.y[:m, 1], color=_COLORS.get(s), ls=_BASE_STYLES.get(k), lw=0.9,
-                    label=f"{k.upper()} baseline: {s}")
-        ax.set_xlabel(f"{model.outputs[0]} [m]" if crane else model.outputs[0])
-        ax.set_ylabel(f"{model.outputs[1]} [m]" if crane else model.outputs[1])
+            for s_, res in rs.sims.items():
+                m = len(rs.t)
+                curves.append((res.y[:m, 0], res.y[:m, 1], dict(color=_BASE_COLORS.get(k, "tab:brown"),
+                                                                 ls=_BASE_STYLES.get(k), lw=_SIM_WIDTH.get(s_, 1.0)),
+                               f"{k.upper()} baseline simulated: {s_}"))
+        for x, y, style, label in curves:
+            ax.plot(x, y, label=label, **style)
+            for z in zooms:
+                z.plot(x, y, **style)
+        unit = " [m]" if crane else ""
+        for i, (c, z) in enumerate(zip(corners, zooms)):
+            tag = chr(ord("A") + i)
+            z.set_xlim(c[0] - half, c[0] + half)
+            z.set_ylim(c[1] - half, c[1] + half)
+            z.set_aspect("equal", adjustable="box")
+            z.grid(alpha=0.3)
+            z.tick_params(labelsize=7)
+            z.set_title(f"{tag}: ({c[0]:.3g}, {c[1]:.3g})", fontsize=9)
+            ax.add_patch(plt.Rectangle((c[0] - half, c[1] - half), 2 * half, 2 * half, fill=False, lw=0.8,
+                                       color="0.3"))
+            ax.annotate(tag, (c[0] + half, c[1] + half), fontsize=9, color="0.2")
+        ax.set_xlabel(f"{model.outputs[0]}{unit}")
+        ax.set_ylabel(f"{model.outputs[1]}{unit}")
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-        ax.set_title(f"{out.name}: path in the plane")
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        zoom = f"±{1e3 * half:.3g} mm" if crane else f"±{half:.3g}"
+        ax.set_title(f"{out.name}: path in the plane; below, each waypoint zoomed ({zoom}, boxes A-{chr(ord('A') + nc - 1)})")
     else:
         fig, axes = plt.subplots(model.r, 1, figsize=(8, 2.6 * model.r), sharex=True, squeeze=False)
         for j, ax in enumerate(axes[:, 0]):
@@ -122,60 +165,84 @@ def verify_plots(result) -> dict[str, bytes]:
     fig.suptitle(f"{out.name}: setpoints (interpolation: {result.options.interp})")
     files.update(_save(plt, fig, "verify-setpoints"))
 
-    # 3. deviation over time (from the reference, from the prediction), and tilt for cranes
+    # 3. deviation over time (from the reference, from the prediction), and tilt for cranes; the
+    # deviation is scaled to the GLS run (baselines that leave the scale say their peak)
     rows = 3 if crane else 2
-    fig, axes = plt.subplots(rows, 1, figsize=(8, 2.7 * rows), sharex=True)
+    fig, axes = plt.subplots(rows, 1, figsize=(9, 2.8 * rows), sharex=True)
     t_end = float(out.t[-1])
-    for s, res in gls.sims.items():
+    gls_peak = 0.0
+    for s_, res in gls.sims.items():
         e_ref = np.linalg.norm(res.y - gls.ref, axis=1)
         e_pred = np.linalg.norm(res.y - gls.pred, axis=1)
-        axes[0].plot(res.t, e_ref, color=_COLORS.get(s), lw=0.9, label=s)
-        axes[1].semilogy(res.t[:n], np.maximum(e_pred[:n], 1e-12), color=_COLORS.get(s), lw=0.9, label=s)
+        gls_peak = max(gls_peak, float(e_ref.max()))
+        axes[0].plot(res.t, e_ref, color=_COLORS.get(s_), lw=_SIM_WIDTH.get(s_, 1.0), label=f"GLS: {s_}")
+        axes[1].semilogy(res.t[:n], np.maximum(e_pred[:n], 1e-12), color=_COLORS.get(s_), lw=0.9, label=f"GLS: {s_}")
         if crane and res.tilt_deg is not None:
-            axes[2].plot(res.t, res.tilt_deg, color=_COLORS.get(s), lw=0.9, label=s)
+            axes[2].plot(res.t, res.tilt_deg, color=_COLORS.get(s_), lw=_SIM_WIDTH.get(s_, 1.0), label=f"GLS: {s_}")
+    top = 1.25 * gls_peak if gls_peak > 0 else None
     for k, rs in result.baselines.items():
-        for s, res in rs.sims.items():
-            if s != "spherical" and "spherical" in rs.sims:
+        for s_, res in rs.sims.items():
+            if s_ != "spherical" and "spherical" in rs.sims:
                 continue
             e_ref = np.linalg.norm(res.y - rs.ref, axis=1)
-            axes[0].plot(res.t, e_ref, color=_COLORS.get(s), ls=_BASE_STYLES.get(k), lw=0.9, label=f"{k.upper()}: {s}")
+            peak = float(e_ref.max())
+            label = f"{k.upper()}: {s_}" + (f" (peak {peak:.3g} m, off scale)" if top and peak > top else "")
+            axes[0].plot(res.t, e_ref, color=_BASE_COLORS.get(k, "tab:brown"), ls=_BASE_STYLES.get(k), lw=0.9,
+                         label=label)
             if crane and res.tilt_deg is not None:
-                axes[2].plot(res.t, res.tilt_deg, color=_COLORS.get(s), ls=_BASE_STYLES.get(k), lw=0.9,
-                             label=f"{k.upper()}: {s}")
+                axes[2].plot(res.t, res.tilt_deg, color=_BASE_COLORS.get(k, "tab:brown"), ls=_BASE_STYLES.get(k),
+                             lw=0.9, label=f"{k.upper()}: {s_}")
+    if top:
+        axes[0].set_ylim(0, top)
     axes[0].set_ylabel("|load − reference| [m]" if crane else "|y − reference|")
     axes[1].set_ylabel("|load − prediction| [m]" if crane else "|y − prediction|")
     if crane:
-        axes[2].axhline(result.options.tilt_bound, color="tab:red", ls=":", lw=1.0, label="small-angle bound")
+        axes[2].axhline(result.options.tilt_bound, color="0.3", ls=":", lw=1.0,
+                        label=f"small-angle bound {result.options.tilt_bound:g}°")
+        if result.options.tol_sway is not None:
+            axes[2].axhline(result.options.tol_sway, color="tab:red", ls="-.", lw=0.8,
+                            label=f"residual-sway tolerance {result.options.tol_sway:g}° (after the motion)")
         axes[2].set_ylabel("tilt [deg]")
     for ax in axes:
-        ax.axvspan(t_end, float(gls.t_sim[-1]), color="0.9", lw=0)
+        ax.axvspan(t_end, float(gls.t_sim[-1]), color="0.92", lw=0)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     axes[-1].set_xlabel("t [s]  (shaded: after the last setpoint, trolley at rest)")
-    axes[0].set_title(f"{out.name}: deviation and tilt")
+    axes[0].set_title(f"{out.name}: deviation and tilt (scaled to the GLS run)")
     files.update(_save(plt, fig, "verify-deviation"))
 
-    # 4. sensitivity
+    # 4. sensitivity: one legend below both panels (never over a curve), units on the parameter
     for sw in result.sweeps:
+        unit = _PARAM_UNITS.get(sw["param"], "") if crane else ""
+        nominal = f"{sw['nominal']:g} {unit}".strip()
         x = np.asarray(sw["relative"]) * 100 if sw["relative"] is not None else np.asarray(sw["values"])
-        xlabel = f"{sw['param']} mismatch [%] (nominal {sw['nominal']:g})" if sw["relative"] is not None \
-            else f"{sw['param']} (nominal {sw['nominal']:g})"
+        xlabel = f"{sw['param']} mismatch [%] (nominal {nominal})" if sw["relative"] is not None \
+            else f"{sw['param']}{f' [{unit}]' if unit else ''} (nominal {nominal})"
         key2 = "residual_sway_deg" if crane else "residual_dev"
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.6))
         for label, per in [("GLS", sw["gls"])] + [(k.upper(), v) for k, v in sw["baselines"].items()]:
-            for s, rows_ in per.items():
-                ls = "-" if label == "GLS" else _BASE_STYLES.get(label.lower())
-                mk = "o" if s == "spherical" else "s"
-                axes[0].plot(x, [r["max_dev_reference"] for r in rows_], marker=mk, ms=3, ls=ls,
-                             color=_COLORS.get(s), label=f"{label}: {s}")
-                axes[1].plot(x, [r[key2] for r in rows_], marker=mk, ms=3, ls=ls, color=_COLORS.get(s),
-                             label=f"{label}: {s}")
+            for s_, rows_ in per.items():
+                if label == "GLS":
+                    color, ls = _COLORS.get(s_), "-"
+                else:
+                    color, ls = _BASE_COLORS.get(label.lower(), "tab:brown"), _BASE_STYLES.get(label.lower())
+                mk = "o" if s_ == "spherical" else "s"
+                axes[0].plot(x, [r["max_dev_reference"] for r in rows_], marker=mk, ms=3, ls=ls, color=color,
+                             label=f"{label}: {s_}")
+                axes[1].plot(x, [r[key2] for r in rows_], marker=mk, ms=3, ls=ls, color=color)
+        if crane and result.options.tol_sway is not None:
+            axes[1].axhline(result.options.tol_sway, color="tab:red", ls=":", lw=1.0)
+            axes[1].annotate(f"tolerance {result.options.tol_sway:g}°", (x.min(), result.options.tol_sway),
+                             xytext=(2, 3), textcoords="offset points", fontsize=7, color="tab:red")
         axes[0].set_ylabel("max |load − reference| [m]" if crane else "max |y − reference|")
         axes[1].set_ylabel("residual sway [deg]" if crane else "residual deviation")
         for ax in axes:
             ax.set_xlabel(xlabel)
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 3), fontsize=8, frameon=False,
+                   bbox_to_anchor=(0.5, -0.01))
+        fig.subplots_adjust(bottom=0.28, wspace=0.28)
         fig.suptitle(f"{out.name}: sensitivity to {sw['param']} (setpoints for the nominal model)")
         files.update(_save(plt, fig, f"verify-sweep-{sw['param']}"))
     return files
