@@ -8,8 +8,8 @@ import sys
 
 import numpy as np
 import pytest
+from gatehelp import reseal
 
-from .gatehelp import reseal
 from .limhelp import paper_spec, read_setpoints, run_cli
 
 

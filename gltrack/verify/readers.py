@@ -431,6 +431,7 @@ def read_multi_dof_trajectory(text: str, joint: str, frame_id: str, frame: dict,
     t, P, V, A = [], [], [], []
     claims: list = [] if fid == frame_id else [(1, f"header.frame_id is {fid!r}, expected {frame_id!r}")]
     worst_rot = 0.0
+    worst_ang = 0.0  # the tool orientation is fixed: no angular velocity or acceleration
     for i, pt in enumerate(doc["points"]):
         where = f"points[{i}]"
         try:
@@ -446,10 +447,15 @@ def read_multi_dof_trajectory(text: str, joint: str, frame_id: str, frame: dict,
         qv = np.array(_floats([rot["x"], rot["y"], rot["z"], rot["w"]], 4, f"{where}.rotation"))
         worst_rot = max(worst_rot, float(min(np.abs(qv - quat).max(), np.abs(qv + quat).max())))
         V.append(_vec3(vel.get("linear") if isinstance(vel, dict) else None, f"{where}.velocities.linear"))
+        for part, what in ((vel, "velocities"), (acc, "accelerations")):
+            ang = _vec3(part.get("angular") if isinstance(part, dict) else None, f"{where}.{what}.angular")
+            worst_ang = max(worst_ang, max(abs(a) for a in ang))
         A.append(_vec3(acc.get("linear") if isinstance(acc, dict) else None, f"{where}.accelerations.linear"))
         t.append(_stamp(pt, i))
     if not t:
         raise ReadError("no points")
+    if worst_ang > 0.0:
+        claims.append((1, f"an angular velocity or acceleration of {worst_ang:.3g} (the tool orientation is fixed)"))
     if worst_rot > 1e-12:
         claims.append((1, f"the tool orientation differs from the frame's by {worst_rot:.3g} (quaternion)"))
     pos, z = inv.position(np.array(P))
