@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from typer.core import TyperCommand, TyperGroup
 
 from .._version import __version__
 from ..constants import COMMAND_LINE, SOLVERS
@@ -21,13 +22,48 @@ from .console import error_line
 from .verify_cmds import register as register_verify
 from .verify_cmds import verify_after_compile
 
+
+class _FlagsShowNoValue:
+    """Flags (``--help``, ``--version``, ``--quiet`` ...) take no value: show none (typer's
+    rich help would show them as taking a ``<bool>``)."""
+
+    def get_params(self, ctx):
+        params = super().get_params(ctx)
+        for p in params:
+            if getattr(p, "is_flag", False) and getattr(p, "metavar", None) is None:
+                p.metavar = ""
+        return params
+
+
+class GltrackGroup(_FlagsShowNoValue, TyperGroup):
+    pass
+
+
+class GltrackCommand(_FlagsShowNoValue, TyperCommand):
+    pass
+
+
 app = typer.Typer(
     name="gltrack",
     help="Batch trajectory compiler for optimal path tracking (Global Least Squares).",
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    # plain text: brackets in help texts ('gltrack[mujoco]') are not markup, and a docstring's
+    # line breaks are joined into paragraphs instead of breaking lines mid-sentence
+    rich_markup_mode=None,
+    context_settings={"max_content_width": 1000},  # wrap at the terminal's width, not at 80
+    cls=GltrackGroup,
 )
+_command = app.command
+
+
+def _gltrack_command(*args, **kwargs):
+    kwargs.setdefault("cls", GltrackCommand)
+    return _command(*args, **kwargs)
+
+
+app.command = _gltrack_command  # every command, here and in verify_cmds, shows flags as flags
 
 _state = {"traceback": False}
 
@@ -57,7 +93,7 @@ def describe_error(exc: GltrackError) -> str:
 
 @app.command("compile")
 def compile_cmd(
-    specs: Annotated[list[Path], typer.Argument(help="Spec files (YAML).", show_default=False)],
+    specs: Annotated[list[Path], typer.Argument(help="Spec files (YAML).", show_default=False, metavar="SPEC")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("out"),
     solver: Annotated[Optional[str], typer.Option("--solver", help=f"{' or '.join(SOLVERS)} (default {SOLVERS[0]}).")] = None,
     keep_going: Annotated[bool, typer.Option("--keep-going", "-k",
@@ -99,31 +135,48 @@ def compile_cmd(
     raise typer.Exit(int(worst))
 
 
-def _summary(rows) -> None:
-    from rich.console import Console
+def _peak_limit(checks) -> str:
+    """``peak/limit`` of the worst axis (the largest peak / limit), ``peak`` when unlimited."""
+    if not checks:
+        return "-"
+    worst = max(checks, key=lambda c: c.peak / c.limit if c.limit else 0.0)
+    peak = max(c.peak for c in checks)
+    return f"{worst.peak:.3g}/{worst.limit:.3g}" if worst.limit else f"{peak:.3g}"
+
+
+def summary_table(rows, width: int | None = None):
+    """The compile summary: fits 80 columns (names never cut, numbers never cut), with units;
+    ``samples`` counts the setpoint stream written (the export's cycle when resampled)."""
+    from rich import box
     from rich.table import Table
 
-    table = Table(title="gltrack compile", show_lines=False)
-    for col, just in (("spec", "left"), ("n", "right"), ("rms err", "right"), ("max err", "right"),
-                      ("peak vel / limit", "right"), ("peak acc / limit", "right"), ("time [s]", "right"),
-                      ("status", "left")):
-        table.add_column(col, justify=just)
+    table = Table(title="gltrack compile", box=box.SIMPLE_HEAD, pad_edge=False, padding=(0, 1), collapse_padding=True,
+                  width=width,
+                  caption="samples: rows of setpoints.csv (on the export cycle when resampled); err: tracking "
+                          "error rms/max in mm; vel, acc: peak/limit of the worst axis in m/s, m/s² (the model's "
+                          "units for type: linear)", caption_justify="left")
+    table.add_column("spec", justify="left", overflow="fold")  # a long name wraps, never cut
+    for col in ("samples", "err mm", "vel m/s", "acc m/s²", "time s"):
+        table.add_column(col, justify="right", no_wrap=True)
+    table.add_column("status", justify="left", no_wrap=True)
     for path, data, status in rows:
         if data is None:
-            table.add_row(path, "-", "-", "-", "-", "-", "-", "[red]ERROR[/red]")
+            table.add_row(path, "-", "-", "-", "-", "-", "[red]ERROR[/red]")
             continue
         compiled, result, elapsed = data
-        cells = []
-        for q in ("velocity", "acceleration"):
-            checks = [c for c in result.limits if c.quantity == q]
-            worst = max(checks, key=lambda c: c.peak / c.limit if c.limit else 0.0)
-            peak = max(c.peak for c in checks)
-            cells.append(f"{peak:.4g} / {worst.limit:.4g}" if worst.limit else f"{peak:.4g} / -")
+        rep = result.report
+        cells = [_peak_limit([c for c in result.limits if c.quantity == q]) for q in ("velocity", "acceleration")]
         m = result.metrics
-        table.add_row(compiled.name, str(result.report["n"]), f"{m['rms_error']:.3e}", f"{m['max_error']:.3e}",
-                      cells[0], cells[1], f"{elapsed:.3f}",
+        err = f"{1e3 * m['rms_error']:.3g}/{1e3 * m['max_error']:.3g}"
+        table.add_row(compiled.name, str(rep.get("samples", rep["n"])), err, cells[0], cells[1], f"{elapsed:.2f}",
                       "[green]OK[/green]" if status == ExitStatus.OK else "[red]FAIL[/red]")
-    Console(stderr=False, highlight=False, width=None if sys.stdout.isatty() else 140).print(table)
+    return table
+
+
+def _summary(rows) -> None:
+    from rich.console import Console
+
+    Console(stderr=False, highlight=False, width=None if sys.stdout.isatty() else 100).print(summary_table(rows))
 
 
 @app.command("schema")
@@ -138,30 +191,44 @@ def schema_cmd() -> None:
 
 @app.command("check")
 def check_cmd(
-    folders: Annotated[list[Path], typer.Argument(help="Output folders OUT/<name>.", show_default=False)],
+    folders: Annotated[list[Path], typer.Argument(help="Output folders OUT/<name>.", show_default=False, metavar="OUT/NAME")],
     fd_tol: Annotated[float, typer.Option("--fd-tol", help="Relative excess over a limit allowed for the "
                                           "central differences of the positions.")] = 0.01,
 ) -> None:
-    """Deployment gate: re-check written setpoints against the limits of the spec in the folder.
+    """Deployment gate: re-check every file a controller plays against the spec in the folder.
 
-    Independent of the solver: the written velocity/acceleration columns and central
-    differences of the written positions, per axis (or the norm with norm: true).  One line
-    per violation on stdout.  Exit 0: within limits; 1: a limit is violated; 2: a folder is
-    missing or corrupt.
+    Independent of the solver.  The manifest in report.json (size and sha256 of every
+    file), then each stream (setpoints.csv, setpoints.json, cam.csv, the ROS 2 and UR
+    files) re-read in its own units and frame: a complete uniform grid on its cycle, the
+    limits (the written columns, and central differences of the positions), rest at the
+    first and last waypoint, agreement with setpoints.csv.
+
+    One line per problem, naming the file and the sample.  Exit 0: everything holds; 1: a
+    limit, rest or agreement violation (stdout); 2: a folder or file is missing, unreadable,
+    incomplete or changed since it was compiled (stderr).
     """
+    from ..errors import GateError
     from ..verify.gate import check_folder
 
     if not (0 <= fd_tol < 1):
         raise SpecError(f"--fd-tol must be in [0, 1), got {fd_tol!r}", file=COMMAND_LINE)
     worst = ExitStatus.OK
     for folder in folders:
-        rep = check_folder(folder, fd_tol=fd_tol)
+        try:
+            rep = check_folder(folder, fd_tol=fd_tol)
+        except GateError as exc:
+            error_line(exc)
+            worst = max(worst, ExitStatus.INVALID_INPUT)
+            continue
         if rep.ok:
             typer.echo(rep.summary())
             continue
-        worst = max(worst, ExitStatus.LIMIT_VIOLATED)
-        for v in rep.violations:
-            typer.echo(v.line(rep.folder))
+        for code, line in rep.lines():
+            if code >= 2:
+                error_line(line)
+            else:
+                typer.echo(line)
+        worst = max(worst, ExitStatus(rep.exit_code))
     raise typer.Exit(int(worst))
 
 
