@@ -8,10 +8,10 @@ import sys
 
 import numpy as np
 import pytest
+from support.cli import invoke, run_cli
 from support.gate import reseal
-
-from support.cli import run_cli
 from support.limits import paper_spec, read_setpoints
+from support.paper import ROOT
 
 
 @pytest.fixture(scope="module")

@@ -16,8 +16,8 @@ import sys
 from pathlib import Path
 
 import pytest
-from support.gate import STREAMS, compile_pair, edit, reseal, tamper, truncate
 from support.cli import run_cli
+from support.gate import STREAMS, compile_pair, edit, reseal, tamper, truncate
 
 ROOT = Path(__file__).resolve().parents[2]
 
