@@ -9,7 +9,9 @@ from __future__ import annotations
 __all__ = [
     "QUANTITIES", "LIMIT_REL_TOL", "SOLVERS", "DEFAULT_SUPPORT", "MAX_SUPPORT",
     "RESIDUAL_TOLERANCE", "INPUT_RESIDUAL_TOLERANCE", "BOUNDARY_TOLERANCE",
-    "DISCRETISATION_TOLERANCE", "ERROR_ESTIMATE_MAX_N", "DEFAULT_MU_RANGE", "MU_TOL",
+    "DISCRETISATION_TOLERANCE", "ERROR_ESTIMATE_MAX_N",
+    "DEFAULT_TAU_RANGE", "TAU_TOL", "TAU_GRID_RATIO", "TAU_COARSE_RATIO", "TAU_COARSE_ABOVE",
+    "TAU_VALLEY_BELOW", "DEFAULT_TRACKING_TOLERANCE",
     "DEFAULT_MEMORY_BUDGET", "MEMORY_BUDGET_ENV", "BANDED_STORE_ENV", "STAGE_PREFIX",
     "COMMAND_LINE", "EXPORT_FORMATS", "CARTESIAN_FORMATS", "UR_PERIOD", "MAX_STREAM_SAMPLES",
     "SHAPERS", "SIMULATORS",
@@ -38,10 +40,23 @@ DISCRETISATION_TOLERANCE = 1e-3
 #: above this many samples the estimate runs only when the spec asks (error_estimate: true)
 ERROR_ESTIMATE_MAX_N = 200_000
 
-#: default search range of mu for ``weights: auto``
-DEFAULT_MU_RANGE = (1e-6, 10.0)
-#: the ``weights: auto`` search stops when hi / lo <= 1 + MU_TOL
-MU_TOL = 0.01
+#: default search range of the time constant tau (s) of ``weights: auto`` (mu1 = ratio tau,
+#: mu2 = tau**2): a 1 ms stage to a 30 s boom
+DEFAULT_TAU_RANGE = (1e-4, 30.0)
+#: the ``weights: auto`` bisection stops when hi / lo <= 1 + TAU_TOL
+TAU_TOL = 0.01
+#: spacing of the ``weights: auto`` scan (peaks are not monotonic in tau; measured in
+#: bench/auto_grid.py: at 1.1 a grid scan misses a feasible tau > 5 % smaller on 0.2-2.5 % of
+#: random limits, at 1.2 on 3-4.5 %, at 1.5 on 4-7 %)
+TAU_GRID_RATIO = 1.1
+#: ... and where every limit is exceeded TAU_COARSE_ABOVE-fold (tau far below dt), this spacing
+TAU_COARSE_RATIO = 1.5
+TAU_COARSE_ABOVE = 1e3
+#: a scan valley (a grid point below both neighbours) whose worst limit ratio is under this
+#: is searched for a feasible island by golden section
+TAU_VALLEY_BELOW = 3.0
+#: default tracking tolerance of ``weights: auto``: this fraction of the largest waypoint extent
+DEFAULT_TRACKING_TOLERANCE = 0.05
 
 #: refuse grids that would need more memory than this (bytes), before allocating
 DEFAULT_MEMORY_BUDGET = 8 * 1024**3

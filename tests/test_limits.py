@@ -28,8 +28,8 @@ def test_auto_meets_limits_and_is_smallest(auto_run):
     assert code == 0, err
     rep = json.loads((tmp / "out" / "auto" / "report.json").read_text())
     w = rep["weights"]
-    assert w["mode"] == "auto" and w["ratio"] == 1.0 and w["mu1"] == w["mu2"]
-    assert 3 <= w["solves"] <= 30
+    assert w["mode"] == "auto" and w["ratio"] == 1.0 and w["mu1"] == w["tau"] and w["mu2"] == w["tau"] ** 2
+    assert 3 <= w["solves"] <= 120
     assert w["binding"]["quantity"] in ("velocity", "acceleration") and w["binding"]["axis"] in ("xT", "yT")
     assert rep["limit_mode"] == "per-axis" and rep["ok"]
     # the written file meets both limits
@@ -40,18 +40,19 @@ def test_auto_meets_limits_and_is_smallest(auto_run):
     compiled = load_spec(spec)
     lset = limit_set(compiled.spec.limits, compiled.problem.model.inputs)
     for f in (0.95, 1 / 1.01):
-        sol = solve(replace(compiled.problem, mus=(f * w["mu1"], f * w["mu2"])))
+        sol = solve(replace(compiled.problem, mus=(f * w["tau"], (f * w["tau"]) ** 2)))
         assert violations(limit_checks(sol.t, sol.du, lset)), f
     b = w["binding"]
     assert abs(b["peak"] / b["limit"] - 1) < 0.02  # the binding limit is (nearly) reached
 
 
 def test_auto_ratio(tmp_path):
-    spec = paper_spec(tmp_path, "ratio", "{mode: auto, ratio: 4}", "{velocity: 0.5, acceleration: 3.0}", dt=0.02)
+    spec = paper_spec(tmp_path, "ratio", "{mode: auto, ratio: 4, tolerance: 0.05}", "{velocity: 0.5, acceleration: 3.0}", dt=0.02)
     code, _, err = run_cli("compile", str(spec), "--out", str(tmp_path / "out"), "-q")
     assert code == 0, err
     w = json.loads((tmp_path / "out" / "ratio" / "report.json").read_text())["weights"]
-    assert w["mu1"] == pytest.approx(4 * w["mu2"], rel=1e-12) and w["ratio"] == 4
+    assert w["mu1"] == pytest.approx(4 * w["tau"], rel=1e-12) and w["mu2"] == pytest.approx(w["tau"] ** 2)
+    assert w["ratio"] == 4
 
 
 def test_auto_reference_faster_than_limit(tmp_path):
@@ -59,35 +60,37 @@ def test_auto_reference_faster_than_limit(tmp_path):
     code, _, err = run_cli("compile", str(spec), "--out", str(tmp_path / "out"), "-q")
     assert code == 1
     assert "velocity limit 0.2 on axis xT cannot be met while following the path" in err
-    assert "reference itself moves xT at 0.25" in err
+    assert "(path speed 0.25) the input that holds the output on the path moves at 0.25" in err
+    assert "slow that segment to 0.2" in err
     assert not (tmp_path / "out" / "fast").exists()
 
 
 def test_auto_not_met_at_top_of_range(tmp_path):
-    spec = paper_spec(tmp_path, "top", "{mode: auto, range: [1.0e-4, 1.0e-3]}", "{acceleration: 0.5}", dt=0.02)
+    spec = paper_spec(tmp_path, "top", "{mode: auto, range: [0.01, 0.05]}", "{acceleration: 0.5}", dt=0.02)
     code, _, err = run_cli("compile", str(spec), "--out", str(tmp_path / "out"), "-q")
     assert code == 1
     assert "the limits cannot be met by weighting alone: " in err
-    assert "acceleration peak" in err and "> 0.5" in err and "even at the top of the search range" in err
+    assert "acceleration peak" in err and "> 0.5" in err and "at the top of the search range, tau = 0.05 s" in err
+    assert "raise the xT acceleration limit to" in err or "raise the yT acceleration limit to" in err
 
 
 def test_auto_met_at_bottom_of_range(tmp_path):
-    spec = paper_spec(tmp_path, "bottom", "{mode: auto, range: [1.0e-3, 1.0]}", "{velocity: 5.0}", dt=0.02)
+    spec = paper_spec(tmp_path, "bottom", "{mode: auto, range: [0.05, 1.0], tolerance: 0.05}", "{velocity: 5.0}", dt=0.02)
     code, _, err = run_cli("compile", str(spec), "--out", str(tmp_path / "out"), "-q")
     assert code == 0, err
     w = json.loads((tmp_path / "out" / "bottom" / "report.json").read_text())["weights"]
-    assert w["mu2"] == 1e-3 and "bottom of the search range" in w["note"]
+    assert w["tau"] == 0.05 and "bottom of the search range" in w["note"]
 
 
 def test_auto_norm(tmp_path):
-    spec = paper_spec(tmp_path, "norm", "auto", "{velocity: 0.5, norm: true}", dt=0.02)
+    spec = paper_spec(tmp_path, "norm", "auto", "{velocity: 0.3, norm: true}", dt=0.02)
     code, _, err = run_cli("compile", str(spec), "--out", str(tmp_path / "out"), "-q")
     assert code == 0, err
     rep = json.loads((tmp_path / "out" / "norm" / "report.json").read_text())
     assert rep["limit_mode"] == "norm"
     header, data = read_setpoints(tmp_path / "out" / "norm")
     speed = np.hypot(data[:, header.index("xT_vel")], data[:, header.index("yT_vel")])
-    assert speed.max() <= 0.5 * (1 + 1e-9) and speed.max() > 0.49
+    assert speed.max() <= 0.3 * (1 + 1e-9) and speed.max() > 0.29
     assert rep["weights"]["binding"]["axis"] == "norm"
 
 
@@ -113,10 +116,12 @@ def test_jerk_always_reported(tmp_path):
 
 
 @pytest.mark.parametrize("weights, limits, message", [
-    ("5", "{}", "weights: must be 'auto', {mode: auto, ratio: R} or a mapping with mu1, mu2"),
+    ("5", "{}", "weights: must be 'auto', {mode: auto, ratio: R, range: [lo, hi], tolerance: E} or a mapping"),
     ("{mode: manual}", "{}", "weights.mode: must be one of 'auto', got 'manual'"),
     ("{mode: auto, ratio: -1}", "{}", "weights.ratio: must be > 0"),
     ("{mode: auto, range: [1, 0.1]}", "{}", "weights.range: must be [lo, hi] with lo < hi"),
+    ("{mode: auto, tolerance: 0}", "{}", "weights.tolerance: must be > 0"),
+    ("auto", "{}", "weights: weights: auto searches the smallest time constant meeting the limits, and there"),
     ("{mode: auto, mu1: 1}", "{}", "weights.mu1: unknown key"),
     ("{mu1: 1.0e-3, mu2: 1.0e-3}", "{norm: true, velocity: {xT: 1}}",
      "limits: with norm: true, velocity must be one number"),

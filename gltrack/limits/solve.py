@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from ..constants import ERROR_ESTIMATE_MAX_N
 from ..gls.driver import solve
 from ..gls.problem import Solution, TrackingProblem
 from .auto import auto_weights
@@ -30,7 +31,11 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
     extra: dict = {"limit_mode": lset.mode}
     w = spec.weights
     if getattr(w, "mode", None) == "auto":
-        res = auto_weights(problem, lset, ratio=w.ratio, mu_range=tuple(w.range), method=compiled.solver)
+        want = spec.error_estimate  # as the compile will decide (compiler.compile_problem)
+        if want is None:
+            want = problem.reference.n <= ERROR_ESTIMATE_MAX_N
+        res = auto_weights(problem, lset, ratio=w.ratio, tau_range=tuple(w.range), tolerance=w.tolerance,
+                           method=compiled.solver, error_estimate=want)
         problem, sol, checks = res.problem, res.solution, res.checks
         extra["weights"] = res.report()
     elif lset.enforce == "hard":

@@ -317,12 +317,21 @@ def compile_spec(spec: Spec, lines: dict | None = None, source: str = "<spec>", 
         raise located_error(source, lines, ("reference", "dt"),
                    f"the path has only {n_est} samples, fewer than the stencil support {spec.support}")
     reference = sample_path(W, V, dwell, ref.dt)
+    lim = spec.limits
+    if spec.weights is None:  # and no limits (with limits the schema made it auto)
+        raise located_error(source, lines, ("weights",),
+                   "missing: give weights {mu1, mu2} (s, s^2 for position inputs), or limits (then "
+                   "weights: auto finds the smallest time constant meeting them)")
+    if isinstance(spec.weights, AutoWeightsSpec) and not any(
+            getattr(lim, k) is not None for k in ("velocity", "acceleration", "jerk", "position")):
+        raise located_error(source, lines, ("weights",),
+                   "weights: auto searches the smallest time constant meeting the limits, and there are "
+                   "none: give limits or fixed weights {mu1, mu2}")
     mus = start_weights(spec.weights)
     if mus[-1] <= 0:
         raise located_error(source, lines, ("weights", "mu2"),
                    "must be > 0: with no penalty on the input acceleration the optimal input is not unique "
                    "(the problem is ill-posed)")
-    lim = spec.limits
     if lim.enforce == "hard" and isinstance(spec.weights, AutoWeightsSpec):
         raise located_error(source, lines, ("limits", "enforce"),
                    "enforce: hard minimises the tracking error with the given weights; it cannot be "

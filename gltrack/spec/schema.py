@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import Discriminator, Field, Tag, field_validator, model_validator
 
-from ..constants import DEFAULT_MU_RANGE, DEFAULT_SUPPORT, EXPORT_FORMATS, MAX_SUPPORT, SOLVERS
+from ..constants import DEFAULT_SUPPORT, DEFAULT_TAU_RANGE, EXPORT_FORMATS, MAX_SUPPORT, SOLVERS
 from .located import Entry, NonNeg, Num, PerAxis, PosNum, Strict
 
 __all__ = ["Spec", "CraneModel", "CraneParams", "LinearModelSpec", "ReferenceSpec", "WeightsSpec",
@@ -200,12 +200,16 @@ class WeightsSpec(Strict):
 
 
 class AutoWeightsSpec(Strict):
-    """``weights: auto``: the smallest mu (mu1 = ratio * mu, mu2 = mu) meeting every limit."""
+    """``weights: auto``: the smallest time constant tau (s) meeting every limit, with
+    mu1 = ratio * tau (s) and mu2 = tau**2 (s**2)."""
 
     mode: Literal["auto"]
-    ratio: PosNum = Field(1.0, description="mu1 = ratio * mu2")
+    ratio: PosNum = Field(1.0, description="dimensionless: mu1 = ratio * tau (s), mu2 = tau**2 (s**2)")
     range: Annotated[list[PosNum], Field(min_length=2, max_length=2)] = Field(
-        list(DEFAULT_MU_RANGE), description="searched range of mu2 [lo, hi]")
+        list(DEFAULT_TAU_RANGE), description="searched range of tau [lo, hi] (s)")
+    tolerance: PosNum | None = Field(
+        None, description="largest acceptable max tracking error (output units, m for the crane); "
+                          "default 5 % of the largest waypoint extent")
 
     @field_validator("range")
     @classmethod
@@ -224,8 +228,8 @@ def _weights_kind(v: Any) -> str | None:
 Weights = Annotated[
     Union[Annotated[WeightsSpec, Tag("fixed-weights")], Annotated[AutoWeightsSpec, Tag("auto-weights")]],
     Discriminator(_weights_kind, custom_error_type="weights_form",
-                  custom_error_message="must be 'auto', {mode: auto, ratio: R} or a mapping with mu1, mu2 "
-                                       "(and optional mu3)"),
+                  custom_error_message="must be 'auto', {mode: auto, ratio: R, range: [lo, hi], tolerance: E} "
+                                       "or a mapping with mu1, mu2 (and optional mu3)"),
 ]
 
 
@@ -266,7 +270,8 @@ class Spec(Strict):
     name: str | None = Field(None, description="output folder name; default: the file stem")
     model: Union[CraneModel, LinearModelSpec] = Field(discriminator="type")
     reference: ReferenceSpec
-    weights: Weights
+    weights: Weights | None = Field(
+        None, description="default: auto when limits are given (required otherwise)")
     limits: LimitsSpec = Field(default_factory=LimitsSpec)
     solver: Literal[SOLVERS] | None = Field(None, description=f"linear solver (default: {SOLVERS[0]})")
     support: int = Field(DEFAULT_SUPPORT, description="stencil support length of D (odd, >= 2*m+1)")
@@ -295,6 +300,14 @@ class Spec(Strict):
         return {"mode": "auto"} if v == "auto" else v
 
     @model_validator(mode="after")
+    def _default_weights(self) -> "Spec":
+        # limits and no weights: the smallest tau meeting them (weights: auto); neither is an
+        # error in build (no fixed weight suits every machine: mu scales with it)
+        if self.weights is None and _has_limits(self.limits):
+            self.weights = AutoWeightsSpec(mode="auto")
+        return self
+
+    @model_validator(mode="after")
     def _weights_vs_support(self) -> "Spec":
         m = derivative_order(self.weights)
         if self.support < 2 * m + 1:
@@ -311,16 +324,21 @@ class Spec(Strict):
 CraneModel.model_rebuild()
 
 
+def _has_limits(lim: LimitsSpec) -> bool:
+    return any(getattr(lim, k) is not None for k in ("velocity", "acceleration", "jerk", "position"))
+
+
 def derivative_order(weights) -> int:
     """Highest penalised input derivative m of a weights spec (3 with a jerk weight)."""
     return 3 if getattr(weights, "mu3", None) else 2
 
 
 def start_weights(weights) -> tuple[float, ...]:
-    """The weights of the problem: the given ones, or for ``auto`` the start of the search."""
+    """The weights of the problem: the given ones, or for ``auto`` those at the bottom of the
+    searched range (the search replaces them)."""
     if isinstance(weights, AutoWeightsSpec):
-        mu = min(max(1e-3, weights.range[0]), weights.range[1])
-        return (weights.ratio * mu, mu)
+        tau = weights.range[0]
+        return (weights.ratio * tau, tau * tau)
     return (weights.mu1, weights.mu2, weights.mu3) if weights.mu3 else (weights.mu1, weights.mu2)
 
 
