@@ -53,7 +53,7 @@ from ..constants import (
     TAU_TOL,
     TAU_VALLEY_BELOW,
 )
-from ..errors import LimitUnattainable, SolveError
+from ..errors import IllPosedError, LimitUnattainable, SolveError
 from ..gls.driver import accept, accept_discretisation, solve
 from ..gls.problem import Solution, TrackingProblem
 from .checks import LimitCheck, LimitSet, limit_checks, limit_ratio, violations
@@ -222,6 +222,7 @@ class _Eval:
     sol: Solution | None = None
     checks: list[LimitCheck] | None = None
     error: str = ""
+    exc: Exception | None = None  # why the solve was refused
     worst: float = math.inf  # the largest limit ratio (1 on a limit)
     max_error: float = math.inf
 
@@ -261,8 +262,8 @@ def auto_weights(problem: TrackingProblem, lset: LimitSet, *, ratio: float = 1.0
             with np.errstate(all="ignore"):  # far below dt the solve can blow up: infeasible, not an error
                 sol = solve(prob, method)
                 accept(sol)
-        except SolveError as exc:
-            e.error = str(exc)
+        except (SolveError, IllPosedError) as exc:  # a pivot failure far below dt is a refusal too
+            e.error, e.exc = str(exc), exc
             return e
         with np.errstate(all="ignore"):
             e.sol, e.checks = sol, limit_checks(sol.t, sol.du, lset)
@@ -277,7 +278,7 @@ def auto_weights(problem: TrackingProblem, lset: LimitSet, *, ratio: float = 1.0
             try:
                 accept_discretisation(prob, sol, method)
             except SolveError as exc:
-                e.checks, e.error = None, str(exc)
+                e.checks, e.error, e.exc = None, str(exc), exc
         return e
 
     found = _scan(evaluate, lo_b, hi_b)
@@ -384,16 +385,18 @@ def _need(c: LimitCheck) -> str:
     k = QUANTITIES[c.quantity]
     name = "the norm" if c.axis == "norm" else c.axis
     return (f"raise the {name} {c.quantity} limit to {c.peak:.6g}, or slow the path to about "
-            f"{(c.limit / c.peak) ** (1.0 / k):.3g} times its speed (an estimate: a {c.quantity} peak "
+            f"{(c.limit / c.peak) ** (1.0 / k):.3g} times its speed (an estimate: the {c.quantity} peak "
             f"scales about as speed**{k})")
 
 
 def _fail(cache: dict[float, _Eval], lo: float, hi: float, ratio: float) -> None:
     """No tau in the range meets the limits: say why, with what would."""
     acc = [e for e in cache.values() if e.accepted]
-    if not acc:
-        err = cache[max(cache)].error if cache else "no solve"
-        raise SolveError(f"weights: auto: no solve in tau = [{lo:g}, {hi:g}] s was accepted ({err})")
+    if not acc:  # every solve refused: the problem, not the limits (an ill-posed one keeps its class)
+        last = cache[max(cache)]
+        if isinstance(last.exc, IllPosedError):
+            raise IllPosedError(f"weights: auto: no tau in [{lo:g}, {hi:g}] s could be solved: {last.error}")
+        raise SolveError(f"weights: auto: no solve in tau = [{lo:g}, {hi:g}] s was accepted ({last.error})")
     top = max(acc, key=lambda e: e.tau)
     worst = max(violations(top.checks), key=limit_ratio)
     refused = len(cache) - len(acc)
