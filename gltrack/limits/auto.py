@@ -412,9 +412,10 @@ def _fail_tolerance(cache: dict[float, _Eval], best: _Eval, bind: dict | None, t
     """The smallest tau meeting the limits does not follow the path: say so, with the limit
     that would let a tau within the tolerance do."""
     within = [e for e in cache.values() if e.accepted and e.tau < best.tau and e.max_error <= tol]
-    msg = (f"weights: auto: the smallest tau meeting the limits, {_weights_text(best.tau, ratio)}, "
-           f"does not follow the path: max tracking error {best.max_error:.6g} > tolerance {tol:.6g} "
-           "(weights.tolerance; default 5 % of the largest waypoint extent)")
+    msg = (f"weights: auto: the limits cannot be met while following the path: the smallest tau meeting "
+           f"them, {_weights_text(best.tau, ratio)}, does not follow the path: max tracking error "
+           f"{best.max_error:.6g} > tolerance {tol:.6g} (weights.tolerance; default 5 % of the largest "
+           "waypoint extent)")
     if bind is not None:
         msg += f"; the binding limit is {bind['axis']} {bind['quantity']} {bind['limit']:g}"
     if within:

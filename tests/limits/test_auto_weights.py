@@ -72,7 +72,7 @@ def compile_spec(tmp: Path, text: str, name: str):
 # kept only if weighting can meet it at all: the velocity limit above the path speed (else the
 # pre-check refuses it) and the acceleration limit above 3x the smoothest rest-to-rest motion's
 # (6 D / T^2 over the whole horizon T).  The range starts at dt/4: far below dt the discrete
-# optimum is a grid artefact (peaks of 1e100 at tau = dt/10), so a smaller start adds only
+# optimum is a grid artefact (1e13 m/s peaks at tau = dt/10 on a hoist), so a smaller start adds only
 # solves that every scan rejects.
 def _cases(seed: int = 11, count: int = 8):
     rng = np.random.default_rng(seed)
