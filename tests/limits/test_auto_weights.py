@@ -99,6 +99,7 @@ def _cases(seed: int = 11, count: int = 8):
     return cases
 
 
+@pytest.mark.slow  # the dense scan: up to ~1000 solves per case
 @pytest.mark.parametrize("case", _cases())
 def test_smallest_tau_against_dense_scan(tmp_path, case):
     lo = case["dt"] / 4
@@ -131,6 +132,7 @@ def test_smallest_tau_against_dense_scan(tmp_path, case):
           "dense scan: nothing 5 % smaller")
 
 
+@pytest.mark.slow
 def test_non_monotonic_peaks(tmp_path):
     """25 m trolley at 20 ms: the peak acceleration dips below 0.65 m/s^2 near tau = 0.38 s,
     rises above it to tau = 0.6 s and falls again; the smallest tau is in the first dip."""
