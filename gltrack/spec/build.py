@@ -402,6 +402,16 @@ def compile_spec(spec: Spec, lines: dict | None = None, source: str = "<spec>", 
     # float until known to be small: 1e300 s at 1e-9 s, or an infinite duration, is no int
     n_est = int(math.ceil(ratio)) + 1 if ratio < 1e15 else ratio
     width = 2 * model.p + model.q
+    lim = spec.limits
+    if spec.weights is None:  # and no limits (with limits the schema made it auto)
+        raise located_error(source, lines, ("weights",),
+                   "missing: give weights {mu1, mu2} (s, s^2 for position inputs), or limits (then "
+                   "weights: auto finds the smallest time constant meeting them)")
+    if isinstance(spec.weights, AutoWeightsSpec) and not any(
+            getattr(lim, k) is not None for k in ("velocity", "acceleration", "jerk", "position")):
+        raise located_error(source, lines, ("weights",),
+                   "weights: auto searches the smallest time constant meeting the limits, and there are "
+                   "none: give limits or fixed weights {mu1, mu2}")
     mus = start_weights(spec.weights)
     # a grid too coarse for the optimal motion is refined inside the solve (gltrack.gls.driver.solve)
     refine = 1
@@ -422,7 +432,6 @@ def compile_spec(spec: Spec, lines: dict | None = None, source: str = "<spec>", 
         raise located_error(source, lines, ("weights", "mu2"),
                    "must be > 0: with no penalty on the input acceleration the optimal input is not unique "
                    "(the problem is ill-posed)")
-    lim = spec.limits
     if lim.enforce == "hard" and isinstance(spec.weights, AutoWeightsSpec):
         raise located_error(source, lines, ("limits", "enforce"),
                    "enforce: hard minimises the tracking error with the given weights; it cannot be "

@@ -8,10 +8,12 @@ from support.limits import paper_spec
 
 
 @pytest.mark.parametrize("weights, limits, message", [
-    ("5", "{}", "weights: must be 'auto', {mode: auto, ratio: R} or a mapping with mu1, mu2"),
+    ("5", "{}", "weights: must be 'auto', {mode: auto, ratio: R, range: [lo, hi], tolerance: E} or a mapping"),
     ("{mode: manual}", "{}", "weights.mode: must be one of 'auto', got 'manual'"),
     ("{mode: auto, ratio: -1}", "{}", "weights.ratio: must be > 0"),
     ("{mode: auto, range: [1, 0.1]}", "{}", "weights.range: must be [lo, hi] with lo < hi"),
+    ("{mode: auto, tolerance: 0}", "{}", "weights.tolerance: must be > 0"),
+    ("auto", "{}", "weights: weights: auto searches the smallest time constant meeting the limits, and there"),
     ("{mode: auto, mu1: 1}", "{}", "weights.mu1: unknown key"),
     ("{mu1: 1.0e-3, mu2: 1.0e-3}", "{norm: true, velocity: {xT: 1}}",
      "limits: with norm: true, velocity must be one number"),
