@@ -19,10 +19,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from limhelp import paper_spec, read_setpoints, run_cli
+from support.cli import run_cli
+from support.limits import paper_spec, read_setpoints
 
 from gltrack.errors import IllPosedError, SolveError
-from gltrack.gls.driver import accept, accept_discretisation, solve
+from gltrack.gls.driver import accept_discretisation, solve_accepted
 from gltrack.limits.auto import ramp_inputs
 from gltrack.limits.checks import limit_checks, limit_set, violations
 from gltrack.spec.build import load_spec
@@ -39,11 +40,12 @@ def feasible(problem, lset, tau: float, ratio: float = 1.0) -> bool:
     prob = replace(problem, mus=(ratio * tau, tau * tau))
     try:
         with np.errstate(all="ignore"):
-            sol = solve(prob)
-            accept(sol)
+            sol = solve_accepted(prob)
             if violations(limit_checks(sol.t, sol.du, lset)):
                 return False
-            accept_discretisation(prob, sol, None)
+            _, sol = accept_discretisation(prob, sol, None)  # a longer stencil may be needed: its setpoints count
+            if violations(limit_checks(sol.t, sol.du, lset)):
+                return False
     except (SolveError, IllPosedError):
         return False
     return True
