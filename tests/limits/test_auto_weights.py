@@ -204,7 +204,7 @@ def test_tolerance_refuses_a_program_that_does_not_follow(tmp_path):
     tau = float(err.split("within the tolerance")[0].split("at tau = ")[-1].split(" s")[0])
     need = float(err.split("acceleration limit to ")[1].split(",")[0])
     compiled = load_spec(path)
-    sol = solve(replace(compiled.problem, mus=(tau, tau * tau)))
+    sol = solve_accepted(replace(compiled.problem, mus=(tau, tau * tau)))
     e = np.linalg.norm(sol.x @ compiled.problem.model.C.T - compiled.problem.reference.xi, axis=1).max()
     assert e <= 0.06 and np.abs(sol.du[2]).max() == pytest.approx(need, rel=1e-5)
     path.write_text(text.replace(", tolerance: 0.06", ""))
