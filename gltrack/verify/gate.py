@@ -52,7 +52,7 @@ from ..errors import GateError, GltrackError
 from ..export.plan import ExportPlan, plan_export
 from ..export.units import Units
 from ..spec.build import compile_spec, parse_spec
-from ..spec.schema import CraneModel, Ros2Options
+from ..spec.schema import CraneModel, Ros2Options, derivative_order
 from . import readers
 from .readers import ReadError, ReadStream
 
@@ -235,6 +235,10 @@ class Expect:
     C: np.ndarray
     W0: np.ndarray
     W1: np.ndarray
+    #: the derivatives that are zero at both ends: the velocity, and with a jerk weight the
+    #: acceleration (the rest conditions of the problem as stated; without a jerk weight the
+    #: end acceleration is the optimum's natural value)
+    rest_quantities: tuple[str, ...] = ("velocity",)
 
 
 def _stream_samples(n: int, dt: float, cycle: float) -> int:
@@ -269,7 +273,8 @@ def _expect(spec, problem, plan: ExportPlan) -> Expect:
     samples = _stream_samples(int(ref.n), float(ref.dt), cycle)
     u0, unique = _rest_input(spec, model, W[0])
     u1, _ = _rest_input(spec, model, W[-1])
-    return Expect(list(model.inputs), cycle, samples, u0, u1, unique, model.A, model.B, model.C, W[0], W[-1])
+    rest = ("velocity",) if derivative_order(spec.weights) <= 2 else ("velocity", "acceleration")
+    return Expect(list(model.inputs), cycle, samples, u0, u1, unique, model.A, model.B, model.C, W[0], W[-1], rest)
 
 
 # ---- reading the streams -----------------------------------------------------------------
@@ -468,7 +473,7 @@ def _check_rest(st: ReadStream, exp: Expect, problems: list[Problem]) -> None:
             if r > 1e-7 * scale:
                 problems.append(Problem(1, st.file, f"{st.where(k)}: the input {got.tolist()} holds no rest state at "
                                         f"the {which} waypoint {y.tolist()} (residual {r:.3g})"))
-        for q in ("velocity", "acceleration"):
+        for q in exp.rest_quantities:
             if q in st.quantities:
                 v = st.quantities[q][k]
                 j = int(np.argmax(np.abs(v)))
