@@ -109,7 +109,7 @@ def test_kkt_certificate():
     lset = LimitSet(pr.model.inputs, {"velocity": {"xT": 0.4, "yT": 0.4}, "acceleration": {"xT": 2.0, "yT": 2.0}})
     res = solve_hard(pr, lset)
     qp = build_qp(pr, lset)
-    v = np.concatenate([res.solution.x.ravel(), res.solution.u.ravel()])
+    v = res.vector  # the QP's unknowns (knot states and input derivatives, interval jerks)
     slack = qp.bin - qp.Ain @ v
     assert slack.min() >= -1e-12 * np.abs(qp.bin).max()
     act = slack <= 1e-9 * np.abs(qp.bin)

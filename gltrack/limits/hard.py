@@ -1,58 +1,79 @@
 """Hard machine limits (``limits: {enforce: hard}``): the minimum-tracking-error trajectory
 subject to inequality constraints on the written input derivatives, as a sparse convex QP.
 
-Same problem as the GLS solve, discretised on the same grid with the same operators:
+The problem is the GLS solve's, with inequality constraints:
 
     min 1/2 int |C x - xi|^2 dt + sum_j mu_j^2/2 int |u^(j)|^2 dt
     s.t. x' = A x + B u,  rest at both ends (x, u given, u^(1..m) = 0),
-         |u^(k)| <= L_k (k = 1, 2, 3: velocity, acceleration, jerk), lo <= u <= hi,
+         |u^(k)| <= L_k (k = 1, 2, 3: velocity, acceleration, jerk), lo <= u <= hi.
 
-* unknowns: the samples of ``x`` and ``u``; every input derivative is ``D_k u`` with the
-  local-polynomial matrices of the GLS solve (:func:`gltrack.gls.discretise.chain_matrices`), so the
-  constraints bound exactly the values written to ``setpoints.csv``;
-* dynamics: collocation ``D_1 x = A x + B u`` at every sample but the two ends, whose rows
-  the state boundary conditions replace (as in the GLS system); the GLS's centred stencil
-  in the interior, shorter centred stencils next to the ends (:func:`centred_d1` says why);
-* cost: quadrature of the continuous cost: the trapezoidal rule for the quadratic terms
-  (smooth integrands whose derivative vanishes at the rest ends, so O(dt^4)), and for the
-  linear term ``-int xi . C x`` an exact integral against the piecewise-linear reference
-  (:func:`tracking_load`);
-* per-axis limits are linear inequalities per sample; ``norm: true`` limits are second-order
-  cones ``|D_k u (t_i)|_2 <= L``.
+Discretisation ("discretise, then optimise", exactly): the input is a spline whose
+``(m+1)``-th derivative ``w`` is constant on each grid interval (``m`` the highest weighted
+order; m = 2: a C^2 cubic spline, piecewise-linear acceleration).  The unknowns are the
+knot values of ``z = [x, u, u', ..., u^(m)]`` and the interval values ``w_k``; the
+transition ``z_{k+1} = Phi z_k + Gamma w_k`` is the exact solution of the model for that
+input, and every cost integral is exact (Van Loan's matrix exponentials; the linear term
+against the piecewise-linear reference, its kinks between samples included).  So:
 
-This is "discretise, then optimise"; the GLS solve is "optimise, then discretise".  Both
-converge to the continuous optimum; with no limit active they agree to their discretisation
-error (on the paper's crane at 10 ms: setpoints within 6e-6 m, accelerations within 6e-3
-m/s^2; the tests pin these).
+* the written program is what the controller plays: ``setpoints.csv`` carries the knot
+  values ``u, u', u''`` of the spline, and the quintic Hermite interpolation between samples
+  (:mod:`gltrack.export.resample`) reproduces a cubic/quartic/quintic spline exactly; the
+  predicted states are the model's exact response to it;
+* a grid-scale ``(-1)^k`` ripple is an ordinary spline: the dynamics see it, the cost
+  integrals charge it what it costs in continuous time (``mu_m^2 int |u^(m)|^2`` grows as
+  ``dt^-2m`` for it), and the constraints bound the true derivatives at the knots (for
+  orders ``m`` and ``m + 1`` everywhere: piecewise linear / constant), so it can neither hide
+  in the cost nor be used to meet a limit; the written acceleration of a limited arc is as
+  smooth as the continuous constrained optimum (the local-polynomial stencils of the
+  previous formulation annihilated the ripple, and the solution used it to meet the
+  acceleration limit next to every switch: 574 sign changes on a 2.5 m hoist);
+* with no limit active it converges to the same optimum as the GLS solve (at O(dt^2) in
+  the accelerations, O(dt^4) in the positions: on the paper's crane at 10 ms the setpoints
+  agree to 4e-7 m).
 
-Solved with Clarabel (interior point).  Per-axis solutions are then *polished*: the active
-set the interior point method found is imposed as equalities and the equality-constrained
-QP is solved directly (sparse LU), its multipliers checked for sign and the other
-inequalities for feasibility (a few primal-dual active-set steps if not), so active limits
-hold to rounding and the dynamics and boundary conditions exactly.  Norm (cone) limits keep
-the interior-point solution, solved against limits reduced by a relative 1e-7 so that its
-feasibility tolerance cannot put a written value over the limit.
+Written derivatives of order ``<= m`` are knot values of ``z``; order ``m + 1`` (piecewise
+constant) is written as the mean of the two adjacent intervals (whose magnitudes the limit
+bounds); higher orders as differences of those.
+
+Solved with Clarabel (interior point) on scaled data: every variable is divided by its
+natural size (the peak of the same problem's unconstrained optimum, which transforms with
+the problem's units), every limit row by its limit, the objective by its largest
+coefficient, so the same problem in mm and ms is the same numerical problem.  Per-axis
+solutions are then *polished*: the active set the interior point method found is imposed as
+equalities at the exact limits and the KKT system is solved (quasi-definite regularised
+factorisation, refined on the exact system: never a factorisation of a singular matrix),
+its multipliers checked for sign and the other inequalities for feasibility (a few
+primal-dual active-set steps if not), so active limits hold to rounding.  When the polish
+fails the interior point solution, solved against limits reduced by a relative
+:data:`MARGIN`, is kept: its written values are checked against the exact limits (re-solved
+with a larger margin if one is over), and ``HardResult.warnings`` says so.  Norm (cone)
+limits keep the interior-point solution the same way.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from math import comb, factorial
 
+import clarabel
 import numpy as np
+import scipy.linalg as la
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
-from ..constants import QUANTITIES
-from ..core.diffmat import fornberg_weights
+from ..constants import LIMIT_REL_TOL, QUANTITIES
 from ..core.model import rest_state
-from ..errors import LimitUnattainable, SolveError
-from ..gls.discretise import chain_matrices, rest_conditions
+from ..errors import IllPosedError, LimitUnattainable, SolveError
+from ..gls.discretise import rest_conditions
 from ..gls.problem import Solution, TrackingProblem
 from .checks import LimitSet
 
-__all__ = ["solve_hard", "HardResult", "build_qp", "QP", "MARGIN"]
+__all__ = ["solve_hard", "HardResult", "build_qp", "QP", "MARGIN", "SplineGrid"]
 
 #: limits are reduced by this relative margin in the interior-point solve
 MARGIN = 1e-7
+#: regularisation of the polish's KKT factorisation (scaled data: P normalised to 1)
+_KKT_REG = 1e-12
 
 _STATUS_WORDS = {
     "Solved": "solved",
@@ -70,10 +91,66 @@ _STATUS_WORDS = {
 }
 
 
+@dataclass(frozen=True)
+class SplineGrid:
+    """Layout of the unknowns: ``v = [z_0 .. z_{n-1}, w_0 .. w_{n-2}]``,
+    ``z = [x (p), u (q), u' (q), ..., u^(m) (q)]``, ``w = u^(m+1) (q)``."""
+
+    n: int
+    p: int
+    q: int
+    m: int
+
+    @property
+    def nz(self) -> int:
+        return self.p + (self.m + 1) * self.q
+
+    @property
+    def size(self) -> int:
+        return self.n * self.nz + (self.n - 1) * self.q
+
+    def z_index(self, k: np.ndarray | int, comp: int) -> np.ndarray:
+        return np.asarray(k) * self.nz + comp
+
+    def order_index(self, order: int, axis: int) -> tuple[np.ndarray, bool]:
+        """Indices of the unknowns holding ``u^(order)`` of ``axis``: knots (``order <= m``)
+        or intervals (``order == m + 1``); and whether they are knots."""
+        if order <= self.m:
+            return self.z_index(np.arange(self.n), self.p + order * self.q + axis), True
+        return self.n * self.nz + np.arange(self.n - 1) * self.q + axis, False
+
+    def unpack(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        Z = v[:self.n * self.nz].reshape(self.n, self.nz)
+        W = v[self.n * self.nz:].reshape(self.n - 1, self.q)
+        return Z, W
+
+    def bernstein_rows(self, order: int, axis: int, dt: float) -> list[sp.csr_matrix]:
+        """The interior Bernstein coefficients of ``u^(order)`` of ``axis`` on every interval,
+        one matrix (rows = intervals) per coefficient.  On an interval ``u^(order)`` is a
+        polynomial of degree ``d = m + 1 - order``; it lies between the smallest and the largest
+        of its ``d + 1`` Bernstein coefficients, the first and last of which are its knot
+        values: bounding the interior ones as well bounds the played signal between samples,
+        not only the written knots (for ``order >= m`` there are none: linear or constant)."""
+        d = self.m + 1 - order
+        out = []
+        ks = np.arange(self.n - 1)
+        for jj in range(1, d):
+            rows, cols, vals = [], [], []
+            for ll in range(jj + 1):
+                coef = comb(jj, ll) / comb(d, ll) * dt**ll / factorial(ll)
+                o = order + ll
+                idx = (ks * self.nz + self.p + o * self.q + axis) if o <= self.m else \
+                    (self.n * self.nz + ks * self.q + axis)
+                rows.append(ks); cols.append(idx); vals.append(np.full(len(ks), coef))
+            out.append(sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                                     shape=(self.n - 1, self.size)))
+        return out
+
+
 @dataclass
 class QP:
-    """``min 1/2 v'Pv + c'v  s.t.  Aeq v = beq,  Ain v <= bin,  cones``; ``v = [x, u]``
-    time-major per signal block (all x samples, then all u samples)."""
+    """``min 1/2 v'Pv + c'v + const  s.t.  Aeq v = beq,  Ain v <= bin,  cones`` in the
+    problem's own units; ``v`` laid out by ``grid`` (:class:`SplineGrid`)."""
 
     P: sp.csc_matrix
     c: np.ndarray
@@ -82,15 +159,22 @@ class QP:
     beq: np.ndarray
     Ain: sp.csr_matrix
     bin: np.ndarray  # the exact limits
-    bin_margin: np.ndarray  # the limits reduced by the margin (for the interior-point solve)
-    rows: list[tuple[str, str, str, int]]  # (quantity, axis, side, sample) per row of Ain
+    rowscale: np.ndarray  # a natural size of each row of Ain (its limit, or the rail span)
+    rows: list[tuple[str, str, str, int]]  # (quantity, axis, side, sample or interval) per row of Ain
+    written: np.ndarray  # per row of Ain: it bounds a written value (else the signal between samples)
     cones: list[tuple[sp.csr_matrix, float]]  # |Ai v|_2 <= Li, one per sample and quantity
     cone_rows: list[tuple[str, int]]
-    n: int
-    p: int
-    q: int
-    chain: list[sp.csr_matrix]
+    grid: SplineGrid
+    Phi: np.ndarray
+    Gamma: np.ndarray
     dyn_rows: int  # the first dyn_rows rows of Aeq are the dynamics
+
+    @property
+    def n(self) -> int:
+        return self.grid.n
+
+    def bin_margin(self, margin: float) -> np.ndarray:
+        return self.bin - margin * self.rowscale
 
 
 @dataclass
@@ -100,173 +184,430 @@ class HardResult:
     verdict: str
     active: list[dict]
     info: dict = field(default_factory=dict)
+    #: one-line warnings for the console and ``report.json`` (``hard.warnings``)
+    warnings: list[str] = field(default_factory=list)
+    #: the QP's unknowns at the solution (layout :class:`SplineGrid`)
+    vector: np.ndarray | None = None
 
     def report(self) -> dict:
         return {"enforce": "hard", "status": self.status, "verdict": self.verdict,
-                "active": self.active, **self.info}
+                "active": self.active, **self.info, "warnings": list(self.warnings)}
 
 
-def trapezoid_weights(n: int, dt: float) -> np.ndarray:
-    w = np.full(n, dt)
-    w[0] = w[-1] = dt / 2
-    return w
+# --------------------------------------------------------------------------- discretisation
 
 
-def centred_d1(n: int, dt: float, support: int) -> sp.csr_matrix:
-    """First-derivative matrix for the dynamics rows: the GLS's centred stencil of
-    ``support`` points in the interior; next to the ends the widest *centred* stencil that
-    fits (3, 5, ... points) instead of the one-sided one.  Rows 0 and n-1 (replaced by the
-    boundary conditions) are left empty.
-
-    Why: in the QP the co-state is the multiplier of these rows, so it is governed by the
-    *transpose* of this matrix.  The transpose of a centred stencil is (minus) a centred
-    stencil, a consistent derivative; the transpose of the one-sided boundary rows is not,
-    and on the paper's crane it put a 1e-4 m boundary layer into the setpoints (5e-6 m
-    with centred rows, the GLS solve's own discretisation error being 3e-6 m).
-    """
-    half = support // 2
-    rows, cols, vals = [], [], []
-    for k in range(1, n - 1):
-        h = min(half, k, n - 1 - k)
-        offs = np.arange(-h, h + 1)
-        w = fornberg_weights(offs.astype(float), 1) / dt
-        rows += [k] * len(offs)
-        cols += (k + offs).tolist()
-        vals += w.tolist()
-    return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+def _augmented(problem: TrackingProblem) -> tuple[np.ndarray, np.ndarray, SplineGrid]:
+    """``E`` of ``[z; w]' = E [z; w]`` (``w`` constant) and the cost weight ``Q`` of the
+    integrand ``[z; w]' Q [z; w]`` (tracking quadratic part and input weights)."""
+    model = problem.model
+    p, q, m = model.p, model.q, problem.m
+    grid = SplineGrid(problem.reference.n, p, q, m)
+    nz = grid.nz
+    ne = nz + q
+    E = np.zeros((ne, ne))
+    E[:p, :p] = model.A
+    E[:p, p:p + q] = model.B
+    for k in range(m + 1):  # u^(k)' = u^(k+1); the last is w
+        E[p + k * q:p + (k + 1) * q, p + (k + 1) * q:p + (k + 2) * q] = np.eye(q)
+    Q = np.zeros((ne, ne))
+    Q[:p, :p] = model.C.T @ model.C
+    for j, mu in enumerate(problem.mus, start=1):
+        Q[p + j * q:p + (j + 1) * q, p + j * q:p + (j + 1) * q] += mu**2 * np.eye(q)
+    return E, Q, grid
 
 
-_GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(3)
+def _moments(E: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``e^{Eh}``, ``int_0^h e^{Es} ds`` and ``int_0^h s e^{Es} ds`` (one exponential)."""
+    ne = E.shape[0]
+    big = np.zeros((3 * ne, 3 * ne))
+    big[:ne, :ne] = E * h
+    big[:ne, ne:2 * ne] = np.eye(ne) * h
+    big[ne:2 * ne, 2 * ne:] = np.eye(ne) * h
+    X = la.expm(big)
+    e, M0, R = X[:ne, :ne], X[:ne, ne:2 * ne], X[:ne, 2 * ne:]
+    return e, M0, h * M0 - R  # R = int_0^h e^{E(h-s)} s ds = h M0 - M1
 
 
-def tracking_load(ref) -> np.ndarray:
-    """``g_k = int xi(t) psi_k(t) dt``, shape ``(n, r)``: the linear term of the tracking cost
-    ``-int xi . C x dt`` for ``x`` interpolated by local cubics (``psi_k`` their cardinal
-    functions), integrated exactly against the piecewise-linear reference (Gauss-Legendre on
-    each piece between samples and kinks).
+def _gram(E: np.ndarray, Q: np.ndarray, h: float) -> np.ndarray:
+    """``int_0^h e^{E's} Q e^{Es} ds`` (Van Loan)."""
+    ne = E.shape[0]
+    big = np.zeros((2 * ne, 2 * ne))
+    big[:ne, :ne] = -E.T * h
+    big[:ne, ne:] = Q * h
+    big[ne:, ne:] = E * h
+    X = la.expm(big)
+    Qd = X[ne:, ne:].T @ X[:ne, ne:]
+    return 0.5 * (Qd + Qd.T)
 
-    The trapezoidal rule would be O(dt^2) here: the reference has a kink between samples at
-    every waypoint.  With the cubic interpolant the error is O(dt^4).
-    """
+
+def _reference_pieces(ref) -> tuple[np.ndarray, list[list[tuple[float, np.ndarray]]]]:
+    """Slope of the reference at the start of each interval ``(n - 1, r)`` and, per interval,
+    the kinks strictly inside it as ``(offset from t_k, velocity jump)``."""
     n, dt = ref.n, ref.dt
-    t = ref.t
+    inside: list[list[tuple[float, np.ndarray]]] = [[] for _ in range(n - 1)]
     if ref.kink_times is None:
-        return trapezoid_weights(n, dt)[:, None] * ref.xi
+        return np.diff(ref.xi, axis=0) / dt, inside
     kt = np.asarray(ref.kink_times, dtype=float)
     kj = np.asarray(ref.kink_jumps, dtype=float)
-    x0 = ref.xi[0]
-
-    def xi_at(tt: np.ndarray) -> np.ndarray:
-        return x0[None, :] + np.maximum(tt[:, None] - kt[None, :], 0.0) @ kj
-
-    g = np.zeros_like(ref.xi)
-    for i in range(n - 1):
-        a, b = t[i], t[i + 1]
-        cuts = kt[(kt > a) & (kt < b)]
-        edges = np.concatenate([[a], np.sort(cuts), [b]])
-        j0 = min(max(i - 1, 0), n - 4)
-        nodes = t[j0:j0 + 4]
-        for lo, hi in zip(edges[:-1], edges[1:]):
-            tg = 0.5 * (hi - lo) * _GAUSS_X + 0.5 * (hi + lo)
-            wg = 0.5 * (hi - lo) * _GAUSS_W
-            # Lagrange basis of the 4 window nodes at the Gauss points
-            L = np.ones((4, 3))
-            for aa in range(4):
-                for bb in range(4):
-                    if aa != bb:
-                        L[aa] *= (tg - nodes[bb]) / (nodes[aa] - nodes[bb])
-            g[j0:j0 + 4] += (L * wg[None, :]) @ xi_at(tg)
-    return g
+    slopes = np.zeros((n - 1, ref.xi.shape[1]))
+    eps = 1e-9 * dt
+    pos = kt / dt
+    near = np.abs(pos - np.round(pos)) * dt <= eps
+    cell = np.where(near, np.round(pos), np.floor(pos)).astype(np.int64)  # kink at/after sample `cell`
+    for j in range(len(kt)):
+        if not np.any(kj[j]):
+            continue
+        c = int(cell[j])
+        if near[j]:
+            if c <= n - 2:
+                slopes[max(c, 0):] += kj[j]
+        elif 0 <= c <= n - 2:
+            inside[c].append((float(kt[j] - c * dt), kj[j]))
+            slopes[c + 1:] += kj[j]
+        elif c < 0:
+            slopes += kj[j]
+    return slopes, inside
 
 
-def build_qp(problem: TrackingProblem, lset: LimitSet, margin: float = MARGIN) -> QP:
+def build_qp(problem: TrackingProblem, lset: LimitSet) -> QP:
     model, ref = problem.model, problem.reference
-    A, B, C = model.A, model.B, model.C
-    p, q, n, dt = model.p, model.q, ref.n, ref.dt
-    m = problem.m
-    chain = chain_matrices(n, dt, problem.support, m)
-    W = trapezoid_weights(n, dt)
-    Wd = sp.diags(W)
-    nx, nu = n * p, n * q
-    Iq = sp.identity(q, format="csr")
-    # cost
-    Pxx = sp.kron(Wd, sp.csr_matrix(C.T @ C))
-    Puu = sp.csr_matrix((nu, nu))
-    for j, mu in enumerate(problem.mus, start=1):
-        if mu:
-            Dj = chain[j]
-            Puu = Puu + mu**2 * sp.kron(Dj.T @ Wd @ Dj, Iq)
-    P = sp.block_diag([Pxx, Puu]).tocsc()
-    c = np.concatenate([-(tracking_load(ref) @ C).ravel(), np.zeros(nu)])
-    const = 0.5 * float(np.sum(W[:, None] * ref.xi**2))
-    # dynamics at the inner samples: dt (D1 x - A x - B u) = 0
-    inner = sp.identity(n, format="csr")[1:n - 1]
-    Gx = sp.kron(centred_d1(n, dt, problem.support)[1:n - 1], sp.identity(p)) - sp.kron(inner, sp.csr_matrix(A))
-    Gu = -sp.kron(inner, sp.csr_matrix(B))
-    dyn = dt * sp.hstack([Gx, Gu])
-    # boundary conditions
+    n, dt = ref.n, ref.dt
+    p, q, r = model.p, model.q, model.r
+    E, Q, grid = _augmented(problem)
+    m = grid.m
+    nz, ne = grid.nz, grid.nz + q
+    Phi_e, M0, M1 = _moments(E, dt)
+    Phi, Gam = Phi_e[:nz, :nz], Phi_e[:nz, nz:]
+    Qd = _gram(E, Q, dt)
+    # ---- cost: 1/2 sum_k [z_k; w_k]' Qd [z_k; w_k] - g_k . [z_k; w_k] + const
+    Ce = np.zeros((r, ne))
+    Ce[:, :p] = model.C
+    slopes, inside = _reference_pieces(ref)
+    g = ref.xi[:-1] @ (Ce @ M0) + slopes @ (Ce @ M1)  # (n - 1, ne)
+    const = 0.0
+    xi = ref.xi
+    for k in range(n - 1):
+        a, s = xi[k], slopes[k]
+        pts = [(0.0, a)]
+        for tau, jump in inside[k]:
+            e_t = la.expm(E * tau)
+            _, _, M1r = _moments(E, dt - tau)
+            g[k] += jump @ (Ce @ M1r @ e_t)
+        # exact 1/2 int |xi|^2 over the linear pieces
+        prev_t, prev_v, slope = 0.0, a, s.copy()
+        for tau, jump in inside[k]:
+            v_t = prev_v + slope * (tau - prev_t)
+            pts.append((tau, v_t))
+            prev_t, prev_v = tau, v_t
+            slope = slope + jump
+        pts.append((dt, xi[k + 1]))
+        for (t0, v0), (t1, v1) in zip(pts[:-1], pts[1:]):
+            const += 0.5 * (t1 - t0) * float(v0 @ v0 + v0 @ v1 + v1 @ v1) / 3.0
+    Qzz, Qzw, Qww = Qd[:nz, :nz], Qd[:nz, nz:], Qd[nz:, nz:]
+    mask = sp.diags(np.r_[np.ones(n - 1), 0.0])
+    Pzz = sp.kron(mask, sp.csr_matrix(Qzz))
+    Pzw = sp.kron(sp.eye(n, n - 1), sp.csr_matrix(Qzw))
+    Pww = sp.kron(sp.identity(n - 1), sp.csr_matrix(Qww))
+    P = sp.bmat([[Pzz, Pzw], [Pzw.T, Pww]], format="csc")
+    c = -np.concatenate([np.vstack([g[:, :nz], np.zeros((1, nz))]).ravel(), g[:, nz:].ravel()])
+    # ---- equalities: exact transitions, then rest at both ends
+    dynZ = sp.kron(sp.eye(n - 1, n, k=1), sp.identity(nz)) - sp.kron(sp.eye(n - 1, n), sp.csr_matrix(Phi))
+    dynW = -sp.kron(sp.identity(n - 1), sp.csr_matrix(Gam))
+    dyn = sp.hstack([dynZ, dynW]).tocsr()
     rc = rest_conditions(problem)
-    bc_rows, bc_rhs = [], []
-
-    def unit(col: int) -> sp.csr_matrix:
-        return sp.csr_matrix(([1.0], ([0], [col])), shape=(1, nx + nu))
-
-    for k, xv, uv in rc.ends:
-        for i in range(p):
-            bc_rows.append(unit(k * p + i)); bc_rhs.append(xv[i])
-        for i in range(q):
-            bc_rows.append(unit(nx + k * q + i)); bc_rhs.append(uv[i])
-        for order in rc.orders:
-            row = chain[order].getrow(k) * dt**order
-            for i in range(q):
-                cols = nx + row.indices * q + i
-                bc_rows.append(sp.csr_matrix((row.data, (np.zeros(len(cols), int), cols)), shape=(1, nx + nu)))
-                bc_rhs.append(0.0)
-    Aeq = sp.vstack([dyn] + bc_rows).tocsr()
-    beq = np.concatenate([np.zeros(dyn.shape[0]), bc_rhs])
-    # inequalities
-    blocks, rhs, rhs_m, rows = [], [], [], []
+    zero_d = np.zeros(m * q)
+    z0 = np.concatenate([rc.x0, rc.u0, zero_d])
+    zf = np.concatenate([rc.xf, rc.uf, zero_d])
+    nv = grid.size
+    ends = np.r_[np.arange(nz), (n - 1) * nz + np.arange(nz)]
+    bc = sp.csr_matrix((np.ones(2 * nz), (np.arange(2 * nz), ends)), shape=(2 * nz, nv))
+    Aeq = sp.vstack([dyn, bc]).tocsr()
+    beq = np.concatenate([np.zeros(dyn.shape[0]), z0, zf])
+    # ---- inequalities: the knot values (the written ones) and, between knots, the interior
+    # Bernstein coefficients of each polynomial piece (the played signal)
+    blocks, rhs, rsc, rows, written = [], [], [], [], []
     cones, cone_rows = [], []
-    zx = sp.csr_matrix((n, nx))
+
+    def selector(idx: np.ndarray) -> sp.csr_matrix:
+        return sp.csr_matrix((np.ones(len(idx)), (np.arange(len(idx)), idx)), shape=(len(idx), nv))
+
+    def pieces(k: int, j: int) -> list[tuple[sp.csr_matrix, np.ndarray]]:
+        """(rows, sample of each row, written?) bounding u^(k) of axis j: knots, then
+        Bernstein rows (or the interval values for order m + 1)."""
+        idx, knots = grid.order_index(k, j)
+        if knots:
+            inner = np.arange(1, n - 1)  # the ends are fixed at rest
+            out = [(selector(idx[inner]), inner, True)]
+            out += [(Bm, np.arange(n - 1), False) for Bm in grid.bernstein_rows(k, j, dt)]
+            return out
+        return [(selector(idx), np.arange(n - 1), True)]
+
     for quantity, lims in lset.rates.items():
         k = QUANTITIES[quantity]
-        Dk = chain[k] * dt**k  # rows scaled to O(1)
+        if k > m + 1:
+            raise IllPosedError(
+                f"a hard {quantity} limit needs a weight on derivative order {k - 1} or higher "
+                f"(mu{k - 1}): with mu{m} the highest, the {quantity} of the optimum is unbounded")
         if lset.norm:
-            L = lims["norm"] * dt**k * (1 - margin)  # cones: only the reduced limit is used
-            Dfull = sp.hstack([sp.csr_matrix((nu, nx)), sp.kron(Dk, Iq)]).tocsr()
-            for i in range(n):
-                cones.append((Dfull[i * q:(i + 1) * q], L))
-                cone_rows.append((quantity, i))
+            L = lims["norm"]
+            per_axis = [pieces(k, j) for j in range(q)]
+            for piece in range(len(per_axis[0])):
+                mats = [per_axis[j][piece][0] for j in range(q)]
+                samples = per_axis[0][piece][1]
+                for i, smp in enumerate(samples):
+                    Ai = sp.vstack([M[i] for M in mats]).tocsr()
+                    cones.append((Ai, L))
+                    cone_rows.append((quantity, int(smp)))
             continue
         for j, ax in enumerate(lset.axes):
             if ax not in lims:
                 continue
-            L = lims[ax] * dt**k
-            sel = sp.csr_matrix((np.ones(n), (np.arange(n), np.arange(n) * q + j)), shape=(n, nu))
-            Dj = sp.hstack([zx, Dk @ sel]).tocsr()
-            for side, sgn in (("+", 1.0), ("-", -1.0)):
-                blocks.append(sgn * Dj)
-                rhs.append(np.full(n, L))
-                rhs_m.append(np.full(n, L * (1 - margin)))
-                rows += [(quantity, ax, side, i) for i in range(n)]
+            L = lims[ax]
+            for M, samples, wr in pieces(k, j):
+                for side, sgn in (("+", 1.0), ("-", -1.0)):
+                    blocks.append(sgn * M)
+                    written.append(np.full(M.shape[0], wr))
+                    rhs.append(np.full(M.shape[0], L)); rsc.append(np.full(M.shape[0], L))
+                    rows += [(quantity, ax, side, int(smp)) for smp in samples]
     for j, ax in enumerate(lset.axes):
         if ax not in lset.position:
             continue
         lo, hi = lset.position[ax]
-        span = hi - lo
-        sel = sp.csr_matrix((np.ones(n), (np.arange(n), nx + np.arange(n) * q + j)), shape=(n, nx + nu))
-        shrink = margin * span
-        blocks += [sel, -sel]
-        rhs += [np.full(n, hi), np.full(n, -lo)]
-        rhs_m += [np.full(n, hi - shrink), np.full(n, -(lo + shrink))]
-        rows += [("position", ax, "+", i) for i in range(n)] + [("position", ax, "-", i) for i in range(n)]
+        span = max(hi - lo, 1e-300)
+        idx, _ = grid.order_index(0, j)
+        parts = [(selector(idx), np.arange(n), True)]
+        parts += [(Bm, np.arange(n - 1), False) for Bm in grid.bernstein_rows(0, j, dt)]
+        for M, samples, wr in parts:
+            for side, sgn, bound in (("+", 1.0, hi), ("-", -1.0, -lo)):
+                blocks.append(sgn * M)
+                written.append(np.full(M.shape[0], wr))
+                rhs.append(np.full(M.shape[0], bound)); rsc.append(np.full(M.shape[0], span))
+                rows += [("position", ax, side, int(smp)) for smp in samples]
     if blocks:
         Ain = sp.vstack(blocks).tocsr()
-        bin_, bin_m = np.concatenate(rhs), np.concatenate(rhs_m)
+        bin_, rowscale, wmask = np.concatenate(rhs), np.concatenate(rsc), np.concatenate(written)
     else:
-        Ain = sp.csr_matrix((0, nx + nu))
-        bin_ = bin_m = np.zeros(0)
-    return QP(P, c, const, Aeq, beq, Ain, bin_, bin_m, rows, cones, cone_rows, n, p, q, chain, dyn.shape[0])
+        Ain = sp.csr_matrix((0, nv))
+        bin_ = rowscale = np.zeros(0)
+        wmask = np.zeros(0, bool)
+    return QP(P, c, const, Aeq, beq, Ain, bin_, rowscale, rows, wmask, cones, cone_rows, grid, Phi, Gam, dyn.shape[0])
+
+
+# --------------------------------------------------------------------------- scaling
+
+
+def _kkt_solve(P: sp.spmatrix, A: sp.spmatrix, c: np.ndarray, b: np.ndarray,
+               reg: float = _KKT_REG, refine: int = 30) -> tuple[np.ndarray | None, np.ndarray, float]:
+    """Solve ``min 1/2 v'Pv + c'v s.t. A v = b`` by its KKT system: a quasi-definite
+    regularised factorisation (``+reg`` / ``-reg`` on the diagonal blocks, never singular,
+    so SuperLU never meets a zero pivot) refined against the exact system.  Returns the
+    primal, the multipliers and the relative residual of the exact system."""
+    nv, na = P.shape[0], A.shape[0]
+    K0 = sp.bmat([[P, A.T], [A, None]], format="csc")
+    Kr = (K0 + sp.diags(np.r_[np.full(nv, reg), np.full(na, -reg)])).tocsc()
+    rhs = np.concatenate([-c, b])
+    try:
+        lu = spla.splu(Kr, permc_spec="COLAMD", diag_pivot_thresh=0.1)
+    except RuntimeError:
+        return None, np.zeros(na), np.inf
+    s = lu.solve(rhs)
+    norm = max(float(np.abs(rhs).max()), 1e-300)
+    res = np.inf
+    for _ in range(refine):
+        rr = rhs - K0 @ s
+        res = float(np.abs(rr).max()) / norm
+        if not np.isfinite(res) or res <= 1e-14:
+            break
+        s = s + lu.solve(rr)
+    rr = rhs - K0 @ s
+    res = float(np.abs(rr).max()) / norm
+    if not np.all(np.isfinite(s)):
+        return None, np.zeros(na), np.inf
+    return s[:nv], s[nv:], res
+
+
+def _natural_sizes(problem: TrackingProblem, qp: QP) -> np.ndarray:
+    """The size of each unknown: the peak of the unconstrained optimum's component (states,
+    each input derivative order and axis), which changes with the problem's units exactly as
+    the unknown does.  Found on a first scaling from the path alone (travel over the time of
+    the motion)."""
+    grid = qp.grid
+    ref = problem.reference
+    m, n = grid.m, grid.n
+    # first guess: travel Y over the motion's characteristic time T
+    travel = float(np.abs(ref.xi - ref.xi[0]).max())
+    speed = float(np.abs(np.diff(ref.xi, axis=0)).max()) / ref.dt
+    Y = travel if travel > 0 else max(float(np.abs(ref.xi).max()), 1.0)
+    T = Y / speed if speed > 0 else ref.t[-1]
+    xs, us = [], []
+    for y in ref.xi[[0, -1]]:
+        x_, u_ = rest_state(problem.model, y)
+        xs.append(np.abs(x_)); us.append(np.abs(u_))
+    X = np.maximum.reduce(xs)
+    U = np.maximum.reduce(us)
+    X = np.where(X > 1e-12 * max(X.max(), 1e-300), X, max(X.max(), Y) / T)
+    Uall = max(U.max(), Y)
+    U = np.where(U > 1e-12 * Uall, U, Uall)
+    guess_z = np.concatenate([X] + [U / T**j for j in range(m + 1)])
+    guess_w = U / T ** (m + 1)
+    s0 = np.concatenate([np.tile(guess_z, n), np.tile(guess_w, n - 1)])
+    sc = _scale(qp, s0)
+    v, _, res = _kkt_solve(sc.P, sc.Aeq, sc.c, sc.beq)
+    if v is None or not res < 1e-6:
+        return s0
+    Z, W = grid.unpack(s0 * v)
+    pz = np.abs(Z).max(axis=0)
+    pw = np.abs(W).max(axis=0)
+    # components the unconstrained optimum leaves at rest keep the guess (of the same order)
+    pz = np.where(pz > 1e-9 * guess_z, pz, guess_z)
+    pw = np.where(pw > 1e-9 * guess_w, pw, guess_w)
+    return np.concatenate([np.tile(pz, n), np.tile(pw, n - 1)])
+
+
+def _row_sizes(A: sp.spmatrix) -> np.ndarray:
+    r = np.asarray(abs(A).max(axis=1).todense()).ravel()
+    return np.where(r > 0, r, 1.0)
+
+
+@dataclass
+class _Scaled:
+    """The QP in scaled unknowns ``v = S vs`` with normalised rows."""
+
+    P: sp.csc_matrix
+    c: np.ndarray
+    Aeq: sp.csr_matrix
+    beq: np.ndarray
+    Ain: sp.csr_matrix  # rows divided by their natural size: the limit reads 1
+    bin: np.ndarray
+    s: np.ndarray
+    obj: float  # the objective was divided by this
+
+
+def _scale(qp: QP, s: np.ndarray) -> _Scaled:
+    S = sp.diags(s)
+    P = (S @ qp.P @ S).tocsc()
+    obj = max(float(abs(P).max()), 1e-300)
+    Aeq = (qp.Aeq @ S).tocsr()
+    req = _row_sizes(Aeq)
+    Aeq = (sp.diags(1.0 / req) @ Aeq).tocsr()
+    Ain = qp.Ain
+    if Ain.shape[0]:
+        Ain = (sp.diags(1.0 / qp.rowscale) @ Ain @ S).tocsr()
+    return _Scaled((P / obj).tocsc(), s * qp.c / obj, Aeq, qp.beq / req, Ain,
+                   qp.bin / np.where(qp.rowscale > 0, qp.rowscale, 1.0), s, obj)
+
+
+# --------------------------------------------------------------------------- solve
+
+
+def _clarabel(qp: QP, sc: _Scaled, margin: float, max_iter: int):
+    nv = sc.P.shape[0]
+    Ablocks, b = [sc.Aeq], [sc.beq]
+    cones = [clarabel.ZeroConeT(sc.Aeq.shape[0])]
+    if sc.Ain.shape[0]:
+        Ablocks.append(sc.Ain)
+        b.append(sc.bin - margin * (qp.rowscale / np.where(qp.rowscale > 0, qp.rowscale, 1.0)))
+        cones.append(clarabel.NonnegativeConeT(sc.Ain.shape[0]))
+    for Ai, L in qp.cones:
+        As = Ai @ sp.diags(sc.s) / L
+        Ablocks.append(sp.vstack([sp.csr_matrix((1, nv)), -As]))
+        b.append(np.concatenate([[1.0 - margin], np.zeros(Ai.shape[0])]))
+        cones.append(clarabel.SecondOrderConeT(Ai.shape[0] + 1))
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.max_iter = max_iter
+    settings.tol_gap_abs = 1e-12  # scaled data: sharp enough to tell the active limits
+    settings.tol_gap_rel = 1e-12
+    settings.tol_feas = 1e-12
+    settings.tol_ktratio = 1e-10
+    solver = clarabel.DefaultSolver(sp.triu(sc.P).tocsc(), sc.c, sp.vstack(Ablocks).tocsc(),
+                                    np.concatenate(b), cones, settings)
+    sol = solver.solve()
+    return sol, str(sol.status).split(".")[-1]
+
+
+def solve_hard(problem: TrackingProblem, lset: LimitSet, *, polish: bool = True, max_iter: int = 200) -> HardResult:
+    """The minimum-tracking-error trajectory within the hard limits of ``lset``."""
+    _precheck(problem, lset)
+    qp = build_qp(problem, lset)
+    sc = _scale(qp, _natural_sizes(problem, qp))
+    warnings: list[str] = []
+    margin = MARGIN
+    status, iters, sol = "", 0, None
+    if qp.Ain.shape[0] == 0 and not qp.cones:
+        vs, _, res = _kkt_solve(sc.P, sc.Aeq, sc.c, sc.beq)
+        if vs is None or not res <= 1e-9:
+            raise SolveError(f"the hard-limit QP (no limit to enforce) could not be solved: KKT residual {res:.3g}")
+        status = "Solved"
+        y_in = np.zeros(0)
+    else:
+        sol, status = _clarabel(qp, sc, margin, max_iter)
+        iters = int(sol.iterations)
+        verdict = _STATUS_WORDS.get(status, status)
+        if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
+            raise LimitUnattainable(f"hard limits cannot be met: the QP solver (Clarabel) reports the problem "
+                                    f"{verdict}")
+        if status not in ("Solved", "AlmostSolved"):
+            raise SolveError(f"the hard-limit QP was not solved: Clarabel {verdict} (status {status})")
+        vs = np.asarray(sol.x)
+        y_in = np.asarray(sol.z)[sc.Aeq.shape[0]:sc.Aeq.shape[0] + sc.Ain.shape[0]]
+    verdict = _STATUS_WORDS.get(status, status)
+    info = {"solver": f"clarabel {clarabel.__version__}", "iterations": iters,
+            "discretisation": f"exact spline: u^({problem.m + 1}) constant per interval"}
+    polished = False
+    if qp.Ain.shape[0] and polish and not qp.cones:
+        v2, act, msg = _polish(sc, vs, y_in, margin)
+        if v2 is not None:
+            vs, polished = v2, True
+            active_mask = _at_limit(sc, vs, 1e-9)
+        else:
+            info["polish_failed"] = msg
+            warnings.append(f"hard limits: the active-set polish failed ({msg}); the interior-point solution "
+                            f"is written (limits reduced by a relative {margin:g}, met on the written values)")
+            active_mask = _at_limit(sc, vs, margin + 1e-6)
+    else:
+        active_mask = _at_limit(sc, vs, margin + 1e-6)
+    if not polished and (qp.Ain.shape[0] or qp.cones) and sol is not None:
+        # the interior-point solution: its written values must meet the exact limits
+        for _ in range(3):
+            if _within(qp, sc.s * vs):
+                break
+            margin *= 100.0
+            sol, status = _clarabel(qp, sc, margin, max_iter)
+            if status not in ("Solved", "AlmostSolved"):
+                raise SolveError(f"the hard-limit QP was not solved with a margin of {margin:g}: Clarabel "
+                                 f"{_STATUS_WORDS.get(status, status)} (status {status})")
+            vs = np.asarray(sol.x)
+            iters += int(sol.iterations)
+        else:
+            if not _within(qp, sc.s * vs):
+                raise SolveError("the hard-limit QP solution breaks its own limits even with a margin "
+                                 f"of {margin:g} (the interior point method is not accurate enough)")
+        if margin != MARGIN:
+            info["margin"] = margin
+            warnings.append(f"hard limits: re-solved with the limits reduced by a relative {margin:g} so that the "
+                            "written values meet them")
+        info["iterations"] = iters
+    info["polished"] = polished
+    v = sc.s * vs
+    info["objective"] = float(0.5 * v @ (qp.P @ v) + qp.c @ v + qp.const)
+    solution = _solution(problem, qp, v, status)
+    active = _active_intervals(qp, active_mask, problem.reference.t)
+    if qp.cones:
+        active += _active_cones(qp, v, problem.reference.t)
+    return HardResult(solution, status, verdict, active, info, warnings, v)
+
+
+def _within(qp: QP, v: np.ndarray) -> bool:
+    if qp.Ain.shape[0]:
+        over = qp.Ain @ v - qp.bin
+        if np.any(over > LIMIT_REL_TOL * 0.5 * qp.rowscale):
+            return False
+    for Ai, L in qp.cones:
+        if np.linalg.norm(Ai @ v) > L * (1 + 0.5 * LIMIT_REL_TOL):
+            return False
+    return True
 
 
 def _precheck(problem: TrackingProblem, lset: LimitSet) -> None:
@@ -283,141 +624,82 @@ def _precheck(problem: TrackingProblem, lset: LimitSet) -> None:
                         f"{label} of the path is {ax} = {u[j]:.6g} (hard limits are infeasible)")
 
 
-def solve_hard(problem: TrackingProblem, lset: LimitSet, *, polish: bool = True, max_iter: int = 200) -> HardResult:
-    """The minimum-tracking-error trajectory within the hard limits of ``lset``."""
-    import clarabel  # noqa: PLC0415 (loaded only for hard limits)
-
-    _precheck(problem, lset)
-    qp = build_qp(problem, lset)
-    nv = qp.P.shape[0]
-    # objective scaling: the tracking Hessian to O(1)
-    s_obj = 1.0 / problem.reference.dt
-    Ablocks = [qp.Aeq]
-    b = [qp.beq]
-    cones = [clarabel.ZeroConeT(qp.Aeq.shape[0])]
-    if qp.Ain.shape[0]:
-        Ablocks.append(qp.Ain)
-        b.append(qp.bin_margin)
-        cones.append(clarabel.NonnegativeConeT(qp.Ain.shape[0]))
-    for Ai, L in qp.cones:
-        Ablocks.append(sp.vstack([sp.csr_matrix((1, nv)), -Ai]))
-        b.append(np.concatenate([[L], np.zeros(Ai.shape[0])]))
-        cones.append(clarabel.SecondOrderConeT(Ai.shape[0] + 1))
-    Aall = sp.vstack(Ablocks).tocsc()
-    ball = np.concatenate(b)
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    settings.max_iter = max_iter
-    settings.tol_gap_abs = 1e-10
-    settings.tol_gap_rel = 1e-10
-    settings.tol_feas = 1e-10
-    settings.tol_ktratio = 1e-8
-    P = sp.triu(qp.P * s_obj).tocsc()
-    solver = clarabel.DefaultSolver(P, qp.c * s_obj, Aall, ball, cones, settings)
-    sol = solver.solve()
-    status = str(sol.status).split(".")[-1]
-    verdict = _STATUS_WORDS.get(status, status)
-    if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
-        raise LimitUnattainable(f"hard limits cannot be met: the QP solver (Clarabel) reports the problem "
-                                f"{verdict}")
-    if status not in ("Solved", "AlmostSolved"):
-        raise SolveError(f"the hard-limit QP was not solved: Clarabel {verdict} (status {status})")
-    v = np.asarray(sol.x)
-    z = np.asarray(sol.z)
-    neq, nin = qp.Aeq.shape[0], qp.Ain.shape[0]
-    y_in = z[neq:neq + nin]
-    info = {"solver": f"clarabel {clarabel.__version__}", "iterations": int(sol.iterations)}
-    polished = False
-    if polish and not qp.cones:
-        v2, act, msg = _polish(qp, v, y_in)
-        if v2 is not None:
-            v, polished = v2, True
-            active_mask = act
-        else:
-            info["polish_failed"] = msg
-            active_mask = _active_from_ipm(qp, v, y_in)
-    else:
-        active_mask = _active_from_ipm(qp, v, y_in)
-    info["polished"] = polished
-    obj = 0.5 * v @ (qp.P @ v) + qp.c @ v + qp.const
-    info["objective"] = float(obj)
-    solution = _solution(problem, qp, v, status)
-    active = _active_intervals(qp, active_mask, problem.reference.t)
-    if qp.cones:
-        active += _active_cones(qp, v, problem.reference.t)
-    return HardResult(solution, status, verdict, active, info)
-
-
-def _active_from_ipm(qp: QP, v: np.ndarray, y: np.ndarray) -> np.ndarray:
-    if not qp.Ain.shape[0]:
+def _at_limit(sc: _Scaled, v: np.ndarray, tol: float) -> np.ndarray:
+    """Rows (normalised: the limit reads 1) within ``tol`` of their exact limit."""
+    if not sc.Ain.shape[0]:
         return np.zeros(0, bool)
-    # the interior point method ends with the slack of an active inequality at its tolerance
-    # (~1e-10 relative) and of an inactive one at a macroscopic value
-    slack = qp.bin_margin - qp.Ain @ v
-    scale = np.maximum(np.abs(qp.bin), 1e-12)
-    return slack <= 1e-6 * scale
+    return sc.bin - sc.Ain @ v <= tol
 
 
-def _polish(qp: QP, v: np.ndarray, y: np.ndarray, max_rounds: int = 20):
-    """Primal-dual active-set refinement from the interior-point guess: solve the KKT system
-    with the active inequalities as equalities (at the full limit, no margin)."""
-    import scipy.sparse.linalg as spla  # noqa: PLC0415 (loaded only for hard limits)
+def _polish(sc: _Scaled, v: np.ndarray, y: np.ndarray, margin: float, max_rounds: int = 6):
+    """Active-set polish of the interior-point solution: impose a candidate active set as
+    equalities at the exact limits (no margin), solve the KKT system, add the rows that
+    solution breaks, and accept it when it meets every limit and its objective is no worse
+    than the interior point's (to that solution's own accuracy).
 
-    nin = qp.Ain.shape[0]
-    if nin == 0:
-        act = np.zeros(0, bool)
-    else:
-        act = _active_from_ipm(qp, v, y)
-    b_full = qp.bin  # the exact limits
-    nv = qp.P.shape[0]
-    Pn = qp.P / max(abs(qp.P).max(), 1e-300)
-    sc = 1.0 / max(abs(qp.P).max(), 1e-300)
-    for _ in range(max_rounds):
-        Aact = qp.Ain[act]
-        A = sp.vstack([qp.Aeq, Aact]).tocsc()
-        rhs_b = np.concatenate([qp.beq, b_full[act]])
-        K = sp.bmat([[Pn, A.T], [A, None]], format="csc")
-        rhs = np.concatenate([-qp.c * sc, rhs_b])
-        try:
-            lu = spla.splu(K, permc_spec="COLAMD", diag_pivot_thresh=0.1)
-        except RuntimeError:
-            return None, act, "singular KKT system for the active set"
-        s = lu.solve(rhs)
-        s += lu.solve(rhs - K @ s)
-        if not np.all(np.isfinite(s)):
-            return None, act, "non-finite KKT solution"
-        vv = s[:nv]
-        # P v + c + A' s = 0: the multipliers of the active inequalities are >= 0 at the optimum
-        lam_act = s[nv + qp.Aeq.shape[0]:]
-        viol = qp.Ain @ vv - b_full if nin else np.zeros(0)
-        tol = 1e-9 * np.maximum(np.abs(b_full), 1e-12)
-        add = (~act) & (viol > tol)
-        lam_full = np.zeros(nin)
-        lam_full[act] = lam_act
-        lam_scale = max(float(np.abs(lam_act).max()) if lam_act.size else 0.0, 1e-300)
-        drop = act & (lam_full < -1e-9 * lam_scale)
-        if not add.any() and not drop.any():
-            return vv, act, ""
-        act = (act | add) & ~drop
-    return None, act, "active set did not settle"
+    The candidates are the rows whose multiplier exceeds a threshold (or its slack).  Near
+    bang-bang optima (small weights) are degenerate: limits that are active with a zero
+    multiplier (a knot row and the Bernstein row beside it on a velocity arc), and directions
+    along which the objective is flat to 1e-12, so a multiplier-sign test would misjudge
+    them; the objective and feasibility tests do not.  Returns ``(v, active, message)``,
+    ``v`` None when no candidate passes."""
+    slack = np.maximum(sc.bin - margin - sc.Ain @ v, 0.0)
+    obj0 = _objective(sc, v)
+    tol = 1e-9 * max(abs(obj0), abs(float(sc.c @ v)), 1e-300)
+    ytop = max(float(y.max()), 1e-300)
+    cands = [y > slack] + [y > f * ytop for f in (1e-5, 1e-4, 1e-6, 1e-3, 1e-7)]
+    msg = "no candidate active set gave a solution within the limits"
+    tried: list[np.ndarray] = []
+    for act in cands:
+        if any(np.array_equal(act, t) for t in tried):
+            continue
+        tried.append(act)
+        act = act.copy()
+        for _ in range(max_rounds):
+            A = sp.vstack([sc.Aeq, sc.Ain[act]]).tocsr()
+            b = np.concatenate([sc.beq, sc.bin[act]])
+            vv, _, res = _kkt_solve(sc.P, A, sc.c, b)
+            if vv is None or not res <= 1e-9:
+                msg = "the KKT system of the active set is inconsistent (conflicting active limits)"
+                break
+            add = (~act) & (sc.Ain @ vv - sc.bin > 1e-12)
+            if not add.any():
+                if _objective(sc, vv) <= obj0 + tol:
+                    return vv, act, ""
+                msg = "the active-set solution is worse than the interior-point solution"
+                break
+            act |= add
+    return None, np.zeros(len(y), bool), msg
+
+
+def _objective(sc: _Scaled, v: np.ndarray) -> float:
+    return float(0.5 * v @ (sc.P @ v) + sc.c @ v)
 
 
 def _solution(problem: TrackingProblem, qp: QP, v: np.ndarray, status: str) -> Solution:
-    n, p, q = qp.n, qp.p, qp.q
-    model, ref = problem.model, problem.reference
-    x = v[:n * p].reshape(n, p)
-    u = v[n * p:].reshape(n, q)
-    du = [np.asarray(Dk @ u) for Dk in qp.chain]
-    dx = centred_d1(n, ref.dt, problem.support) @ x  # the QP's dynamics rows
-    fx = x @ model.A.T + u @ model.B.T
-    scale = max(float(np.abs(dx).max()), float(np.abs(fx).max()), 1e-300)
-    res = {"dynamics_rel": float(np.abs((dx - fx)[1:n - 1]).max() / scale)}
+    grid = qp.grid
+    n, p, q, m = grid.n, grid.p, grid.q, grid.m
+    ref = problem.reference
+    Z, W = grid.unpack(v)
+    x = Z[:, :p].copy()
+    du = [Z[:, p + k * q:p + (k + 1) * q].copy() for k in range(m + 1)]
+    # order m + 1 is constant per interval: at a knot the mean of its two intervals
+    wk = np.empty((n, q))
+    wk[0], wk[-1] = W[0], W[-1]
+    wk[1:-1] = 0.5 * (W[:-1] + W[1:])
+    du.append(wk)
+    while len(du) < max(4, 2 * m + 1):
+        du.append(np.gradient(du[-1], ref.dt, axis=0))
+    # residuals: the exact transition, scaled by each component's size
+    dz = Z[1:] - Z[:-1] @ qp.Phi.T - W @ qp.Gamma.T
+    size = np.maximum(np.abs(Z).max(axis=0), 1e-300)
+    res = {"dynamics_rel": float((np.abs(dz) / size).max())}
     rc = rest_conditions(problem)
-    bc = [x[0] - rc.x0, x[-1] - rc.xf, u[0] - rc.u0, u[-1] - rc.uf]
-    bc += [du[k][i] for k in range(1, problem.m + 1) for i in (0, -1)]
+    bc = [x[0] - rc.x0, x[-1] - rc.xf, du[0][0] - rc.u0, du[0][-1] - rc.uf]
+    bc += [du[k][i] for k in range(1, m + 1) for i in (0, -1)]
     res["boundary_max"] = float(max(np.abs(b).max() for b in bc))
     lam = np.full((n, p), np.nan)  # the QP has no co-state; see the dynamics multipliers
-    return Solution(ref.t, x.copy(), lam, u.copy(), du, res, f"hard-qp ({status})")
+    return Solution(ref.t, x, lam, du[0], du, res, f"hard-qp ({status})")
 
 
 def _runs(idx: np.ndarray) -> list[tuple[int, int]]:
@@ -432,7 +714,7 @@ def _runs(idx: np.ndarray) -> list[tuple[int, int]]:
 
 def _active_intervals(qp: QP, mask: np.ndarray, t: np.ndarray) -> list[dict]:
     groups: dict[tuple[str, str, str], list[int]] = {}
-    for i in np.nonzero(mask)[0]:
+    for i in np.nonzero(mask & qp.written)[0]:  # where a written value is at its limit
         quantity, ax, side, k = qp.rows[i]
         groups.setdefault((quantity, ax, side), []).append(k)
     out = []
