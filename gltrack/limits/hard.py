@@ -316,14 +316,16 @@ def build_qp(problem: TrackingProblem, lset: LimitSet) -> QP:
     dynW = -sp.kron(sp.identity(n - 1), sp.csr_matrix(Gam))
     dyn = sp.hstack([dynZ, dynW]).tocsr()
     rc = rest_conditions(problem)
-    zero_d = np.zeros(m * q)
-    z0 = np.concatenate([rc.x0, rc.u0, zero_d])
-    zf = np.concatenate([rc.xf, rc.uf, zero_d])
     nv = grid.size
-    ends = np.r_[np.arange(nz), (n - 1) * nz + np.arange(nz)]
-    bc = sp.csr_matrix((np.ones(2 * nz), (np.arange(2 * nz), ends)), shape=(2 * nz, nv))
+    # at both ends: the rest state and input, and the input derivatives of rc.orders vanish
+    fixed = np.r_[np.arange(p + q), [p + k * q + j for k in rc.orders for j in range(q)]].astype(np.int64)
+    z0 = np.zeros(nz)
+    zf = np.zeros(nz)
+    z0[:p], z0[p:p + q], zf[:p], zf[p:p + q] = rc.x0, rc.u0, rc.xf, rc.uf
+    ends = np.r_[fixed, (n - 1) * nz + fixed]
+    bc = sp.csr_matrix((np.ones(len(ends)), (np.arange(len(ends)), ends)), shape=(len(ends), nv))
     Aeq = sp.vstack([dyn, bc]).tocsr()
-    beq = np.concatenate([np.zeros(dyn.shape[0]), z0, zf])
+    beq = np.concatenate([np.zeros(dyn.shape[0]), z0[fixed], zf[fixed]])
     # ---- inequalities: the knot values (the written ones) and, between knots, the interior
     # Bernstein coefficients of each polynomial piece (the played signal)
     blocks, rhs, rsc, rows, written = [], [], [], [], []
