@@ -22,7 +22,7 @@ from typing import Callable
 
 from ..compile.batch import Outcome, compile_one
 from ..errors import ExitStatus
-from .console import error_line
+from .console import error_line, warning_line
 
 __all__ = ["run_batch", "default_jobs", "PROGRESS_MIN_SPECS"]
 
@@ -52,10 +52,12 @@ def run_batch(specs: list[Path], out: Path, solver: str | None, *, keep_going: b
     done: dict[int, Outcome] = {}
     printed = [0]
 
-    def say(msg: str) -> None:
+    def say(msg: str, warning: bool = False) -> None:
         if progress is not None:
-            progress.console.print(error_line(msg, write=False).rstrip("\n"), markup=False, highlight=False,
-                                   soft_wrap=True)
+            line = f"gltrack: warning: {msg}" if warning else error_line(msg, write=False).rstrip("\n")
+            progress.console.print(line, markup=False, highlight=False, soft_wrap=True)
+        elif warning:
+            warning_line(msg)
         else:
             echo(msg)
 
@@ -64,6 +66,8 @@ def run_batch(specs: list[Path], out: Path, solver: str | None, *, keep_going: b
         while printed[0] < n and (printed[0] in done or final):
             o = done.get(printed[0])
             if o is not None:
+                for w in o.warnings:
+                    say(w, warning=True)
                 for m in o.messages:
                     say(m)
             printed[0] += 1

@@ -37,6 +37,7 @@ class Outcome:
     status: int
     messages: list[str] = field(default_factory=list)  # one-line stderr messages
     data: tuple | None = None  # (BriefCompiled, BriefResult, elapsed) when compiled
+    warnings: list[str] = field(default_factory=list)  # one-line stderr warnings (the report's)
 
     @property
     def row(self) -> tuple:
@@ -73,4 +74,6 @@ def compile_one(path: str | Path, out: str | Path, solver: str | None, raise_err
     status = ExitStatus.OK if result.ok else ExitStatus.LIMIT_VIOLATED
     msgs = [violation_message(str(path), c) for c in result.limits if not c.ok]
     brief = BriefResult(list(result.limits), dict(result.metrics), {"n": result.report["n"]})
-    return Outcome(str(path), int(status), msgs, (BriefCompiled(compiled.name), brief, time.perf_counter() - t0))
+    warns = [f"{path}: {w}" for w in result.report.get("hard", {}).get("warnings", [])]
+    return Outcome(str(path), int(status), msgs, (BriefCompiled(compiled.name), brief, time.perf_counter() - t0),
+                   warns)

@@ -285,17 +285,18 @@ def build_qp(problem: TrackingProblem, lset: LimitSet) -> QP:
     Ce[:, :p] = model.C
     slopes, inside = _reference_pieces(ref)
     g = ref.xi[:-1] @ (Ce @ M0) + slopes @ (Ce @ M1)  # (n - 1, ne)
-    const = 0.0
     xi = ref.xi
-    for k in range(n - 1):
-        a, s = xi[k], slopes[k]
-        pts = [(0.0, a)]
+    a0, a1 = xi[:-1], xi[1:]
+    plain = np.array([not pieces for pieces in inside])
+    # exact 1/2 int |xi|^2 over the linear pieces (intervals holding a kink: piece by piece)
+    const = float(0.5 * dt / 3.0 * np.sum((a0 * a0 + a0 * a1 + a1 * a1)[plain]))
+    for k in np.nonzero(~plain)[0]:
         for tau, jump in inside[k]:
             e_t = la.expm(E * tau)
             _, _, M1r = _moments(E, dt - tau)
             g[k] += jump @ (Ce @ M1r @ e_t)
-        # exact 1/2 int |xi|^2 over the linear pieces
-        prev_t, prev_v, slope = 0.0, a, s.copy()
+        pts = [(0.0, xi[k])]
+        prev_t, prev_v, slope = 0.0, xi[k], slopes[k].copy()
         for tau, jump in inside[k]:
             v_t = prev_v + slope * (tau - prev_t)
             pts.append((tau, v_t))

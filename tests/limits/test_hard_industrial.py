@@ -191,3 +191,101 @@ def test_hoist_subprocess_prints_no_lapack_text(tmp_path):
     for stream in (p.stdout, p.stderr):
         assert "** On entry" not in stream and "illegal value" not in stream
     assert "warning" not in p.stderr
+
+
+# ---------------------------------------------------------------------------- units, polish, GLS
+
+
+def _crane_case(length, mass, W, v, dwell, dt, mus, limits, f=1.0, g=1.0):
+    """The problem with lengths in units of 1/f m and time in units of 1/g s (f = g = 1000:
+    mm and ms), the model, path, weights and limits converted to match."""
+    from gltrack.core.model import crane2d
+    from gltrack.gls.problem import TrackingProblem
+    from gltrack.limits.checks import LimitSet
+
+    model = crane2d(length * f, mass, gravity=9.81 * f / g**2)
+    ref = sample_path(np.asarray(W, dtype=float) * f, v * f / g, [dwell * g, dwell * g], dt * g)
+    pr = TrackingProblem(model, ref, tuple(mu * g**j for j, mu in enumerate(mus, start=1)), 7)
+    lims = {q: {a: L * f / g**QUANT[q] for a in model.inputs} for q, L in limits.items()}
+    return pr, LimitSet(model.inputs, lims)
+
+
+@pytest.mark.parametrize("which", ["paper", "hoist"])
+def test_same_problem_in_mm_and_ms(which):
+    """Scaled data: the problem in mm and ms is the same numerical problem, so the same
+    trajectory, converted back, to 1e-9 relative (positions and states; on the paper's crane
+    every written derivative too; on the hoist, whose small weights leave directions along
+    which the objective is flat to 1e-12, the accelerations agree to 1e-6)."""
+    from gltrack.limits.hard import solve_hard
+
+    if which == "paper":
+        args = (1.316, 0.419, PAPER_W, 0.25, 1.5, 0.01, (5e-4, 5e-4), {"velocity": 0.5, "acceleration": 3.0})
+    else:
+        args = (2.5, 50.0, [[0, 0], [3, 0], [3, 2]], 0.5, 2.0, 0.01, (5e-4, 5e-4),
+                {"velocity": 0.6, "acceleration": 0.8})
+    a = solve_hard(*_crane_case(*args))
+    b = solve_hard(*_crane_case(*args, f=1000.0, g=1000.0))
+    assert a.info["polished"] and b.info["polished"]
+    sa, sb = a.solution, b.solution
+
+    def rel(x, y):
+        return float(np.abs(x - y).max() / np.abs(x).max())
+
+    assert rel(sa.u, sb.u / 1000) < 1e-9 and rel(sa.x[:, [0, 2]], sb.x[:, [0, 2]] / 1000) < 1e-9
+    assert rel(sa.x[:, [1, 3]], sb.x[:, [1, 3]]) < 1e-9  # mm/ms = m/s
+    tol = 1e-9 if which == "paper" else 1e-6
+    for k in (1, 2, 3):
+        assert rel(sa.du[k], sb.du[k] * 1000.0 ** (k - 1)) < tol, k
+
+
+def test_no_active_limit_converges_with_the_gls_solve():
+    """Where no limit is active the QP and the GLS solve state the same problem: on the
+    paper's crane they agree to 2e-6 m at 10 ms, and closer as dt shrinks."""
+    from gltrack.core.model import crane2d
+    from gltrack.gls.driver import solve
+    from gltrack.gls.problem import TrackingProblem
+    from gltrack.limits.checks import LimitSet
+    from gltrack.limits.hard import solve_hard
+
+    diffs = []
+    for dt in (0.01, 0.005):
+        pr = TrackingProblem(crane2d(1.316, 0.419), sample_path(PAPER_W, [0.25, 0.2, 0.25, 0.2], [1.5, 1.5], dt),
+                             (5e-4, 5e-4), 7)
+        g = solve(pr, "sparse")
+        h = solve_hard(pr, LimitSet(pr.model.inputs)).solution
+        diffs.append(float(np.abs(h.u - g.u).max()))
+        inner = slice(int(0.2 / dt), -int(0.2 / dt))  # away from the u'' = 0 boundary layers
+        assert np.abs(h.du[2] - g.du[2])[inner].max() < 1e-2
+    assert diffs[0] < 2e-6 and diffs[1] < 0.6 * diffs[0], diffs
+
+
+def test_failed_polish_warns_and_keeps_every_limit(tmp_path, monkeypatch, capfd):
+    """A polish that fails is a warning on the console and in report.json, and the written
+    values (the interior-point solution, solved against limits reduced by the margin) still
+    meet every limit, jerk included (``jerk peak 0.05 > 0.05`` was exit 1)."""
+    import gltrack.limits.hard as hard
+
+    monkeypatch.setattr(hard, "_polish", lambda *a, **k: (None, None, "forced by the test"))
+    case = Case("nopolish", crane(1.316, 0.419), PAPER_W, [0.25, 0.2, 0.25, 0.2], 1.5, 0.01,
+                (5e-4, 5e-4), {"velocity": 0.5, "acceleration": 3.0, "jerk": 40.0})
+    spec = tmp_path / "nopolish.yaml"
+    spec.write_text(case.spec_text())
+    code, out, err = run_cli("compile", str(spec), "--out", str(tmp_path / "out"), "-q")
+    assert code == 0, err
+    fd_out, fd_err = capfd.readouterr()
+    lines = [ln for ln in (err + fd_err).splitlines() if ln.startswith("gltrack: warning:")]
+    assert len(lines) == 1 and "polish failed (forced by the test)" in lines[0] and "nopolish.yaml" in lines[0]
+    rep = json.loads((tmp_path / "out" / "nopolish" / "report.json").read_text())
+    assert rep["hard"]["polished"] is False and rep["hard"]["polish_failed"] == "forced by the test"
+    assert len(rep["hard"]["warnings"]) == 1
+    assert all(c["ok"] for c in rep["limits"]), rep["limits"]
+    header, data = read_setpoints(tmp_path / "out" / "nopolish")
+    for ax in ("xT", "yT"):
+        assert np.abs(data[:, header.index(f"{ax}_acc")]).max() <= 3.0
+        assert np.abs(data[:, header.index(f"{ax}_vel")]).max() <= 0.5
+    # the interior-point solution is the optimum to its tolerance: the same tracking error
+    monkeypatch.undo()
+    code, _, err = run_cli("compile", str(spec), "--out", str(tmp_path / "out2"), "-q")
+    ref = json.loads((tmp_path / "out2" / "nopolish" / "report.json").read_text())
+    assert ref["hard"]["polished"] and ref["hard"]["warnings"] == []
+    assert rep["metrics"]["rms_error"] == pytest.approx(ref["metrics"]["rms_error"], rel=1e-5)
