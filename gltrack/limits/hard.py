@@ -27,13 +27,18 @@ against the piecewise-linear reference, its kinks between samples included).  So
   smooth as the continuous constrained optimum (the local-polynomial stencils of the
   previous formulation annihilated the ripple, and the solution used it to meet the
   acceleration limit next to every switch: 574 sign changes on a 2.5 m hoist);
-* with no limit active it converges to the same optimum as the GLS solve (at O(dt^2) in
-  the accelerations, O(dt^4) in the positions: on the paper's crane at 10 ms the setpoints
-  agree to 4e-7 m).
+* with no limit active it converges to the same optimum as the GLS solve: on the paper's
+  crane the setpoints agree to 1.4e-6 m at 10 ms and 2.9e-7 m at 2 ms (first order: both
+  carry the ``u'' = 0`` boundary layer at the ends, where they differ; the accelerations
+  agree to 6e-3 m/s^2 at 10 ms and 3e-4 m/s^2 at 2 ms away from it).
 
 Written derivatives of order ``<= m`` are knot values of ``z``; order ``m + 1`` (piecewise
 constant) is written as the mean of the two adjacent intervals (whose magnitudes the limit
-bounds); higher orders as differences of those.
+bounds); higher orders as differences of those.  Limits bound the knot values and, between
+knots, the interior Bernstein coefficients of each polynomial piece of order ``< m``
+(:meth:`SplineGrid.bernstein_rows`): with the knots alone a velocity arc left the
+acceleration free to alternate (``a_k + a_{k+1} = 0`` keeps every knot velocity at the
+limit while the velocity between them exceeds it).
 
 Solved with Clarabel (interior point) on scaled data: every variable is divided by its
 natural size (the peak of the same problem's unconstrained optimum, which transforms with
