@@ -565,7 +565,8 @@ def solve_hard(problem: TrackingProblem, lset: LimitSet, *, polish: bool = True,
             "discretisation": f"exact spline: u^({problem.m + 1}) constant per interval"}
     polished = False
     if qp.Ain.shape[0] and polish and not qp.cones:
-        v2, act, msg = _polish(sc, vs, y_in, margin)
+        # an interior point solution to reduced accuracy: its objective is good to about 1e-7
+        v2, act, msg = _polish(sc, vs, y_in, margin, 1e-9 if status == "Solved" else 1e-6)
         if v2 is not None:
             vs, polished = v2, True
             active_mask = _at_limit(sc, vs, 1e-9)
@@ -639,11 +640,12 @@ def _at_limit(sc: _Scaled, v: np.ndarray, tol: float) -> np.ndarray:
     return sc.bin - sc.Ain @ v <= tol
 
 
-def _polish(sc: _Scaled, v: np.ndarray, y: np.ndarray, margin: float, max_rounds: int = 6):
+def _polish(sc: _Scaled, v: np.ndarray, y: np.ndarray, margin: float, accuracy: float = 1e-9,
+            max_rounds: int = 20):
     """Active-set polish of the interior-point solution: impose a candidate active set as
     equalities at the exact limits (no margin), solve the KKT system, add the rows that
     solution breaks, and accept it when it meets every limit and its objective is no worse
-    than the interior point's (to that solution's own accuracy).
+    than the interior point's (to that solution's own ``accuracy``, relative).
 
     The candidates are the rows whose multiplier exceeds a threshold (or its slack).  Near
     bang-bang optima (small weights) are degenerate: limits that are active with a zero
@@ -653,7 +655,7 @@ def _polish(sc: _Scaled, v: np.ndarray, y: np.ndarray, margin: float, max_rounds
     ``v`` None when no candidate passes."""
     slack = np.maximum(sc.bin - margin - sc.Ain @ v, 0.0)
     obj0 = _objective(sc, v)
-    tol = 1e-9 * max(abs(obj0), abs(float(sc.c @ v)), 1e-300)
+    tol = accuracy * max(abs(obj0), abs(float(sc.c @ v)), 1e-300)
     ytop = max(float(y.max()), 1e-300)
     cands = [y > slack] + [y > f * ytop for f in (1e-5, 1e-4, 1e-6, 1e-3, 1e-7)]
     msg = "no candidate active set gave a solution within the limits"
@@ -666,18 +668,33 @@ def _polish(sc: _Scaled, v: np.ndarray, y: np.ndarray, margin: float, max_rounds
         for _ in range(max_rounds):
             A = sp.vstack([sc.Aeq, sc.Ain[act]]).tocsr()
             b = np.concatenate([sc.beq, sc.bin[act]])
-            vv, _, res = _kkt_solve(sc.P, A, sc.c, b)
+            vv, mult, res = _kkt_solve(sc.P, A, sc.c, b)
             if vv is None or not res <= 1e-9:
                 msg = "the KKT system of the active set is inconsistent (conflicting active limits)"
                 break
-            add = (~act) & (sc.Ain @ vv - sc.bin > 1e-12)
+            viol = sc.Ain @ vv - sc.bin
+            add = (~act) & (viol > 1e-12)
             if not add.any():
-                if _objective(sc, vv) <= obj0 + tol:
+                # optimal (multipliers of the active limits >= 0), or at least as good as the
+                # interior point
+                lam = mult[sc.Aeq.shape[0]:]
+                certified = lam.size == 0 or lam.min() >= -1e-9 * max(float(np.abs(lam).max()), 1e-300)
+                if certified or _objective(sc, vv) <= obj0 + tol:
                     return vv, act, ""
                 msg = "the active-set solution is worse than the interior-point solution"
                 break
-            act |= add
+            act |= _worst_of_each_run(add, viol)
     return None, np.zeros(len(y), bool), msg
+
+
+def _worst_of_each_run(add: np.ndarray, viol: np.ndarray) -> np.ndarray:
+    """Of each run of consecutive broken rows (one limit over consecutive samples), the most
+    broken one: adding a whole run at once can impose limits that cannot hold together."""
+    idx = np.nonzero(add)[0]
+    out = np.zeros_like(add)
+    for a, b in _runs(idx):
+        out[a + int(np.argmax(viol[a:b + 1]))] = True
+    return out
 
 
 def _objective(sc: _Scaled, v: np.ndarray) -> float:
