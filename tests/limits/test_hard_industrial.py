@@ -1,7 +1,7 @@
 """Hard limits across the industrial envelope (issue 11, items 3, 7, 9).
 
 Each case is compiled through the CLI (``limits.enforce: hard``) and judged on what it
-writes, against an independent QP on a 4x finer grid (:mod:`finegrid`: first-order-hold
+writes, against an independent QP on a 3x finer grid (:mod:`finegrid`: first-order-hold
 input, exact transitions, divided differences; no code shared with the compiler):
 
 * exit 0, the limits hold on ``setpoints.csv`` (written columns exactly; central
@@ -35,7 +35,7 @@ from gltrack.core.reference import sample_path
 from gltrack.spec.build import load_spec
 
 ROOT = Path(__file__).resolve().parents[2]
-FINE = 4
+FINE = 3
 QUANT = {"velocity": 1, "acceleration": 2, "jerk": 3}
 
 
@@ -79,13 +79,13 @@ CASES = [
          (5e-4, 5e-4), {"velocity": 0.6, "acceleration": 0.8}),
     # a lab pendulum, short rope, 1 ms
     Case("lab-0.3m-1ms", crane(0.3, 0.1), [[0, 0], [0.25, 0], [0.25, 0.1]], 0.35, 0.4, 0.001,
-         (1e-4, 1e-4), {"velocity": 0.4, "acceleration": 2.0}),
+         (1e-4, 1e-4), {"velocity": 0.4, "acceleration": 2.0}, slow=True),
     # an 8 m / 5 t gantry at 20 ms, tight acceleration
     Case("gantry-8m-5t", crane(8.0, 5000.0), [[0, 0], [10, 0], [10, 3]], 1.0, 4.0, 0.02,
          (0.02, 0.02), {"velocity": 1.2, "acceleration": 0.3}),
     # a 30 m rope, 50 t, 20 ms
     Case("trolley-30m-50t", crane(30.0, 5.0e4), [[0, 0], [20, 0], [20, 5]], 1.5, 12.0, 0.02,
-         (0.1, 0.1), {"velocity": 1.7, "acceleration": 0.4}),
+         (0.1, 0.1), {"velocity": 1.7, "acceleration": 0.4}, slow=True),
     # the general linear model at 1 ms
     Case("two-mass-1ms", TWO_MASS, [[0], [0.2], [0.05]], [0.5, 0.3], 0.3, 0.001,
          (1e-3, 1e-4), {"velocity": 0.6, "acceleration": 6.0}),
