@@ -345,7 +345,8 @@ def build_qp(problem: TrackingProblem, lset: LimitSet) -> QP:
         Bernstein rows (or the interval values for order m + 1)."""
         idx, knots = grid.order_index(k, j)
         if knots:
-            inner = np.arange(1, n - 1)  # the ends are fixed at rest
+            # the ends are fixed at rest for the orders of rc.orders; the others are free there
+            inner = np.arange(1, n - 1) if k in rc.orders else np.arange(n)
             out = [(selector(idx[inner]), inner, True)]
             out += [(Bm, np.arange(n - 1), False) for Bm in grid.bernstein_rows(k, j, dt)]
             return out
@@ -721,7 +722,7 @@ def _solution(problem: TrackingProblem, qp: QP, v: np.ndarray, status: str) -> S
     res = {"dynamics_rel": float((np.abs(dz) / size).max())}
     rc = rest_conditions(problem)
     bc = [x[0] - rc.x0, x[-1] - rc.xf, du[0][0] - rc.u0, du[0][-1] - rc.uf]
-    bc += [du[k][i] for k in range(1, m + 1) for i in (0, -1)]
+    bc += [du[k][i] for k in rc.orders for i in (0, -1)]
     res["boundary_max"] = float(max(np.abs(b).max() for b in bc))
     lam = np.full((n, p), np.nan)  # the QP has no co-state; see the dynamics multipliers
     return Solution(ref.t, x, lam, du[0], du, res, f"hard-qp ({status})")
