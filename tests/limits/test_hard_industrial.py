@@ -1,7 +1,7 @@
 """Hard limits across the industrial envelope (issue 11, items 3, 7, 9).
 
 Each case is compiled through the CLI (``limits.enforce: hard``) and judged on what it
-writes, against an independent QP on a 3x finer grid (:mod:`finegrid`: first-order-hold
+writes, against an independent QP on a 3x finer grid (:mod:`support.finegrid`: first-order-hold
 input, exact transitions, divided differences; no code shared with the compiler):
 
 * exit 0, the limits hold on ``setpoints.csv`` (written columns exactly; central
@@ -18,23 +18,20 @@ input, exact transitions, divided differences; no code shared with the compiler)
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pytest
-from finegrid import fine_hard_qp, sign_changes
-from limhelp import read_setpoints, run_cli
+from support.cli import invoke, run_cli
+from support.finegrid import fine_hard_qp, sign_changes
+from support.limits import read_setpoints
 
 from gltrack.core.model import rest_state
 from gltrack.core.reference import sample_path
 from gltrack.spec.build import load_spec
 
-ROOT = Path(__file__).resolve().parents[2]
 FINE = 3
 QUANT = {"velocity": 1, "acceleration": 2, "jerk": 3}
 
@@ -109,7 +106,7 @@ def evaluate(case: Case, tmp: Path) -> dict:
     spec = tmp / f"{case.name}.yaml"
     spec.write_text(case.spec_text())
     t0 = time.perf_counter()
-    code, out, err = run_cli("compile", str(spec), "--out", str(tmp / "out"), "-q")
+    code, out, err = invoke("compile", spec, "--out", tmp / "out", "-q")
     elapsed = time.perf_counter() - t0
     res = {"code": code, "out": out, "err": err, "time": elapsed}
     if code not in (0, 1):
@@ -184,10 +181,8 @@ def test_hoist_subprocess_prints_no_lapack_text(tmp_path):
     case = CASES[0]
     spec = tmp_path / "hoist.yaml"
     spec.write_text(case.spec_text())
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    p = subprocess.run([sys.executable, "-m", "gltrack", "compile", str(spec), "--out", str(tmp_path / "out")],
-                       capture_output=True, text=True, env=env, timeout=300)
-    assert p.returncode == 0, p.stderr
+    p = run_cli("compile", spec, "--out", tmp_path / "out")
+    assert p.code == 0, p.stderr
     for stream in (p.stdout, p.stderr):
         assert "** On entry" not in stream and "illegal value" not in stream
     assert "warning" not in p.stderr
@@ -270,7 +265,7 @@ def test_failed_polish_warns_and_keeps_every_limit(tmp_path, monkeypatch, capfd)
                 (5e-4, 5e-4), {"velocity": 0.5, "acceleration": 3.0, "jerk": 40.0})
     spec = tmp_path / "nopolish.yaml"
     spec.write_text(case.spec_text())
-    code, out, err = run_cli("compile", str(spec), "--out", str(tmp_path / "out"), "-q")
+    code, out, err = invoke("compile", spec, "--out", tmp_path / "out", "-q")
     assert code == 0, err
     fd_out, fd_err = capfd.readouterr()
     lines = [ln for ln in (err + fd_err).splitlines() if ln.startswith("gltrack: warning:")]
@@ -285,7 +280,7 @@ def test_failed_polish_warns_and_keeps_every_limit(tmp_path, monkeypatch, capfd)
         assert np.abs(data[:, header.index(f"{ax}_vel")]).max() <= 0.5
     # the interior-point solution is the optimum to its tolerance: the same tracking error
     monkeypatch.undo()
-    code, _, err = run_cli("compile", str(spec), "--out", str(tmp_path / "out2"), "-q")
+    code, _, err = invoke("compile", spec, "--out", tmp_path / "out2", "-q")
     ref = json.loads((tmp_path / "out2" / "nopolish" / "report.json").read_text())
     assert ref["hard"]["polished"] and ref["hard"]["warnings"] == []
     assert rep["metrics"]["rms_error"] == pytest.approx(ref["metrics"]["rms_error"], rel=1e-5)
