@@ -27,10 +27,10 @@ against the piecewise-linear reference, its kinks between samples included).  So
   smooth as the continuous constrained optimum (the local-polynomial stencils of the
   previous formulation annihilated the ripple, and the solution used it to meet the
   acceleration limit next to every switch: 574 sign changes on a 2.5 m hoist);
-* with no limit active it converges to the same optimum as the GLS solve: on the paper's
-  crane the setpoints agree to 1.4e-6 m at 10 ms and 2.9e-7 m at 2 ms (first order: both
-  carry the ``u'' = 0`` boundary layer at the ends, where they differ; the accelerations
-  agree to 6e-3 m/s^2 at 10 ms and 3e-4 m/s^2 at 2 ms away from it).
+* with no limit active it converges to the same optimum as the GLS solve (the same rest
+  conditions, :func:`~gltrack.gls.discretise.rest_conditions`): on the paper's crane the
+  setpoints agree to 7.7e-8 m at 10 ms and 4.8e-11 m at 2 ms (fourth order), the
+  accelerations to 6.4e-3 and 2.5e-4 m/s^2 (second order).
 
 Written derivatives of order ``<= m`` are knot values of ``z``; order ``m + 1`` (piecewise
 constant) is written as the mean of the two adjacent intervals (whose magnitudes the limit

@@ -30,6 +30,7 @@ from support.limits import read_setpoints
 
 from gltrack.core.model import rest_state
 from gltrack.core.reference import sample_path
+from gltrack.gls.discretise import rest_conditions
 from gltrack.spec.build import load_spec
 
 FINE = 3
@@ -121,7 +122,7 @@ def evaluate(case: Case, tmp: Path) -> dict:
     xf, uf = rest_state(m, fref.xi[-1])
     t1 = time.perf_counter()
     xF, uF, accF = fine_hard_qp(m.A, m.B, m.C, problem.mus, fref.t, fref.xi, x0, u0, xf, uf,
-                                {QUANT[k]: v for k, v in case.limits.items()})
+                                {QUANT[k]: v for k, v in case.limits.items()}, rest_conditions(problem).orders)
     res["fine_time"] = time.perf_counter() - t1
     eF = np.linalg.norm(xF @ m.C.T - fref.xi, axis=1)
     res["rms"], res["rms_fine"] = rep["metrics"]["rms_error"], float(np.sqrt(np.mean(eF**2)))
@@ -234,24 +235,25 @@ def test_same_problem_in_mm_and_ms(which):
 
 
 def test_no_active_limit_converges_with_the_gls_solve():
-    """Where no limit is active the QP and the GLS solve state the same problem: on the
-    paper's crane they agree to 2e-6 m at 10 ms, and closer as dt shrinks."""
+    """Where no limit is active the QP and the GLS solve state the same problem (rest
+    conditions included): on the paper's crane the setpoints agree to 1e-7 m at 10 ms and
+    converge together at fourth order (5e-9 m at 5 ms), the accelerations at second order."""
     from gltrack.core.model import crane2d
     from gltrack.gls.driver import solve
     from gltrack.gls.problem import TrackingProblem
     from gltrack.limits.checks import LimitSet
     from gltrack.limits.hard import solve_hard
 
-    diffs = []
+    du, dacc = [], []
     for dt in (0.01, 0.005):
         pr = TrackingProblem(crane2d(1.316, 0.419), sample_path(PAPER_W, [0.25, 0.2, 0.25, 0.2], [1.5, 1.5], dt),
                              (5e-4, 5e-4), 7)
         g = solve(pr, "sparse")
         h = solve_hard(pr, LimitSet(pr.model.inputs)).solution
-        diffs.append(float(np.abs(h.u - g.u).max()))
-        inner = slice(int(0.2 / dt), -int(0.2 / dt))  # away from the u'' = 0 boundary layers
-        assert np.abs(h.du[2] - g.du[2])[inner].max() < 1e-2
-    assert diffs[0] < 2e-6 and diffs[1] < 0.6 * diffs[0], diffs
+        du.append(float(np.abs(h.u - g.u).max()))
+        dacc.append(float(np.abs(h.du[2] - g.du[2]).max()))
+    assert du[0] < 1e-7 and du[1] < du[0] / 8, du
+    assert dacc[0] < 1e-2 and dacc[1] < dacc[0] / 3, dacc
 
 
 def test_failed_polish_warns_and_keeps_every_limit(tmp_path, monkeypatch, capfd):

@@ -38,9 +38,10 @@ def diff_matrix(N, k):
     return D
 
 
-def fine_hard_qp(A, B, C, mus, t, xi, x0, u0, xf, uf, limits):
-    """``limits = {order: L}`` (same limit on every input axis).  Returns ``(x, u, acc)``
-    on the fine grid ``t`` (uniform).
+def fine_hard_qp(A, B, C, mus, t, xi, x0, u0, xf, uf, limits, rest_orders):
+    """``limits = {order: L}`` (same limit on every input axis); the divided differences of
+    ``rest_orders`` vanish at both ends (with ``x`` and ``u`` at rest).  Returns
+    ``(x, u, acc)`` on the fine grid ``t`` (uniform).
 
     Unknowns: ``x``, ``u`` at the samples and the divided differences ``d_k`` of ``u``
     (orders 1 .. max(m, limited orders)) tied by ``h d_k[i] = d_{k-1}[i+1] - d_{k-1}[i]``,
@@ -95,12 +96,12 @@ def fine_hard_qp(A, B, C, mus, t, xi, x0, u0, xf, uf, limits):
     def pick(idx):
         return sp.csr_matrix((np.ones(len(idx)), (np.arange(len(idx)), idx)), shape=(len(idx), nv))
 
-    # rest at both ends: x, u, and the first m divided differences vanish
+    # rest at both ends: x, u, and the divided differences of rest_orders vanish
     rows.append(pick(np.r_[np.arange(p), (N - 1) * p + np.arange(p)]))
     rhs.append(np.r_[x0, xf])
     rows.append(pick(nx + np.r_[np.arange(q), (N - 1) * q + np.arange(q)]))
     rhs.append(np.r_[u0, uf])
-    for k in range(1, m + 1):
+    for k in rest_orders:
         o, ln = int(offs[k]), lens[k]
         rows.append(pick(o + np.r_[np.arange(q), (ln - 1) * q + np.arange(q)]))
         rhs.append(np.zeros(2 * q))
