@@ -6,4 +6,5 @@
 - :mod:`support.cli`: the one way tests run the command line (in-process or as a process)
 - :mod:`support.export`, :mod:`support.limits`, :mod:`support.verify`: spec texts and compiles
 - :mod:`support.fuzz`: spec mutations and the properties every compile must have
+- :mod:`support.finegrid`: an independent hard-limit QP on a finer grid (first-order hold)
 """
