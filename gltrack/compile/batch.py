@@ -37,6 +37,7 @@ class Outcome:
     status: int
     messages: list[str] = field(default_factory=list)  # one-line stderr messages
     data: tuple | None = None  # (BriefCompiled, BriefResult, elapsed) when compiled
+    warnings: list[str] = field(default_factory=list)  # one-line stderr warnings (the report's)
 
     @property
     def row(self) -> tuple:
@@ -77,4 +78,6 @@ def compile_one(path: str | Path, out: str | Path, solver: str | None, raise_err
     brief = BriefResult(list(result.limits), dict(result.metrics),
                         {"n": rep["n"], "dt": rep["dt"], "model": rep.get("model"),
                          "samples": ex.get("samples", rep["n"]), "cycle": ex.get("cycle", rep["dt"])})
-    return Outcome(str(path), int(status), msgs, (BriefCompiled(compiled.name), brief, time.perf_counter() - t0))
+    warns = [f"{path}: {w}" for w in rep.get("hard", {}).get("warnings", [])]
+    return Outcome(str(path), int(status), msgs, (BriefCompiled(compiled.name), brief, time.perf_counter() - t0),
+                   warns)
