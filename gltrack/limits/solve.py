@@ -22,21 +22,17 @@ if TYPE_CHECKING:
 __all__ = ["solve_for_limits", "kkt_condition_estimate"]
 
 
-def kkt_condition_estimate(problem: TrackingProblem, lset, sol: Solution) -> float:
+def kkt_condition_estimate(problem: TrackingProblem, lset) -> float:
     """1-norm condition estimate (Hager–Higham, ``onenormest`` of the system and of its
-    inverse) of the QP's KKT system at the solution: ``[P Aᵀ; A 0]`` with ``A`` the equality
-    rows and the inequality rows active at the solution (the system the polished solution
-    solves).  Norm limits (cones) are left out.  NaN when it cannot be estimated."""
+    inverse) of the hard-limit QP's equality-constrained KKT system ``[P Aeqᵀ; Aeq -δI]``
+    (the dynamics and the rest conditions; ``δ`` a 1e-14 relative regularisation, so a
+    rank-deficient equality set gives a large figure instead of a failed factorisation).
+    The active limit rows are left out: between samples they are dependent by construction.
+    NaN when it cannot be estimated."""
     qp = build_qp(problem, lset)
-    v = np.concatenate([sol.x.ravel(), sol.u.ravel()])
-    rows = [qp.Aeq]
-    if qp.Ain.shape[0]:
-        slack = qp.bin - qp.Ain @ v
-        active = np.flatnonzero(np.abs(slack) <= 1e-8 * np.maximum(1.0, np.abs(qp.bin)))
-        if len(active):
-            rows.append(qp.Ain[active])
-    A = sp.vstack(rows).tocsr()
-    K = sp.bmat([[qp.P, A.T], [A, None]], format="csc")
+    A = qp.Aeq.tocsr()
+    scale = max(float(abs(qp.P).max()), float(abs(A).max()), 1e-300)
+    K = sp.bmat([[qp.P, A.T], [A, -1e-14 * scale * sp.identity(A.shape[0])]], format="csc")
     state = np.random.get_state()  # onenormest draws random start vectors: keep reports reproducible
     try:
         np.random.seed(12345)
@@ -44,7 +40,7 @@ def kkt_condition_estimate(problem: TrackingProblem, lset, sol: Solution) -> flo
         n = K.shape[0]
         inv = spla.LinearOperator((n, n), matvec=lu.solve, rmatvec=lambda b: lu.solve(b, trans="T"), dtype=float)
         return float(spla.onenormest(K) * spla.onenormest(inv))
-    except (RuntimeError, ValueError):  # singular or not factorable: no estimate
+    except (RuntimeError, ValueError):  # not factorable: no estimate
         return float("nan")
     finally:
         np.random.set_state(state)
@@ -75,7 +71,7 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
         hard = solve_hard(problem, lset)
         sol = hard.solution
         checks = limit_checks(sol.t, sol.du, lset)
-        sol.residuals["condition_estimate"] = kkt_condition_estimate(problem, lset, sol)
+        sol.residuals["condition_estimate"] = kkt_condition_estimate(problem, lset)
         extra["hard"] = hard.report()  # no run times: reports are byte-identical across runs
     else:
         sol = solve_accepted(problem, compiled.solver)
