@@ -164,7 +164,7 @@ def evaluate(out, measured: str | Path, *, offset: str | float = "auto", max_off
     Y_p = out.predicted_outputs
     if offset == "auto":
         if not max_offset > 0:
-            raise SpecError(f"--max-offset must be > 0, got {max_offset!r}", file="<command line>")
+            raise OptionError("max_offset", f"must be > 0, got {max_offset!r}")
         tau, method = estimate_offset(t_m, Y_m, t_p, Y_p, max_offset), "cross-correlation"
     elif offset == "none":
         tau, method = 0.0, "none"
@@ -174,7 +174,7 @@ def evaluate(out, measured: str | Path, *, offset: str | float = "auto", max_off
         except (TypeError, ValueError):
             raise OptionError("offset", f"must be auto, none or seconds, got {offset!r}") from None
         if not math.isfinite(tau):
-            raise SpecError(f"--offset must be finite, got {offset!r}", file="<command line>")
+            raise OptionError("offset", f"must be finite, got {offset!r}")
         method = "given"
     ta = t_m - tau
     sel = (ta >= t_p[0] - 1e-12) & (ta <= t_p[-1] + 1e-12)
