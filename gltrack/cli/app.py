@@ -17,7 +17,7 @@ from typer.core import TyperCommand, TyperGroup
 
 from .._version import __version__
 from ..constants import COMMAND_LINE, SOLVERS
-from ..errors import ExitStatus, GltrackError, OptionError, SpecError
+from ..errors import ExitStatus, GateError, GltrackError, OptionError, SpecError
 from .console import error_line
 from .verify_cmds import register as register_verify
 from .verify_cmds import verify_after_compile
@@ -207,7 +207,6 @@ def check_cmd(
     limit, rest or agreement violation (stdout); 2: a folder or file is missing, unreadable,
     incomplete or changed since it was compiled (stderr).
     """
-    from ..errors import GateError
     from ..verify.gate import check_folder
 
     if not (0 <= fd_tol < 1):
