@@ -62,7 +62,8 @@ TAU_COARSE_ABOVE = 1e3
 #: is searched for a feasible island by golden section
 TAU_VALLEY_BELOW = 3.0
 #: default tracking tolerance of ``weights: auto``: this fraction of the largest waypoint extent
-DEFAULT_TRACKING_TOLERANCE = 0.05
+#: (corner-cutting within it is tracking; a boom that moves 4 m of a 24 m path is not)
+DEFAULT_TRACKING_TOLERANCE = 0.2
 
 #: refuse grids that would need more memory than this (bytes), before allocating
 DEFAULT_MEMORY_BUDGET = 8 * 1024**3

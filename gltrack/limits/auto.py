@@ -30,7 +30,7 @@ any rate limit -- by not following the path.  Hence:
   a ``u0`` outside the position bounds along the whole segment (a velocity-command input,
   whose value is the commanded speed), means the error grows without bound along the
   segment whatever the weights: refused with the speed that would do;
-- after searching, the tracking tolerance (``weights.tolerance``, default 5 % of the largest
+- after searching, the tracking tolerance (``weights.tolerance``, default 20 % of the largest
   waypoint extent): a smallest ``tau`` whose maximum tracking error exceeds it does not
   follow the path, and is refused with the limit that would let a smaller ``tau`` do.
 """
@@ -417,7 +417,7 @@ def _fail_tolerance(cache: dict[float, _Eval], best: _Eval, bind: dict | None, t
     within = [e for e in cache.values() if e.accepted and e.tau < best.tau and e.max_error <= tol]
     msg = (f"weights: auto: the limits cannot be met while following the path: the smallest tau meeting "
            f"them, {_weights_text(best.tau, ratio)}, does not follow the path: max tracking error "
-           f"{best.max_error:.6g} > tolerance {tol:.6g} (weights.tolerance; default 5 % of the largest "
+           f"{best.max_error:.6g} > tolerance {tol:.6g} (weights.tolerance; default 20 % of the largest "
            "waypoint extent)")
     if bind is not None:
         msg += f"; the binding limit is {bind['axis']} {bind['quantity']} {bind['limit']:g}"

@@ -352,6 +352,9 @@ def json_schema() -> dict:
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["title"] = "gltrack spec (version 1)"
     # the documented short form `weights: auto` (the parser turns it into {mode: auto})
-    schema["properties"]["weights"]["oneOf"].append(
-        {"const": "auto", "description": "automatic weights: the smallest mu1 = mu2 meeting every limit"})
+    auto = {"const": "auto", "description": "automatic weights: the smallest time constant tau "
+                                            "(mu1 = tau, mu2 = tau^2) meeting every limit"}
+    w = schema["properties"]["weights"]
+    forms = w["oneOf"] if "oneOf" in w else next(a["oneOf"] for a in w["anyOf"] if "oneOf" in a)
+    forms.append(auto)
     return schema

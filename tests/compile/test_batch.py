@@ -31,7 +31,7 @@ def test_ok_writes_the_set_and_says_nothing(tmp_path):
     assert {p.name for p in (out / "ok").iterdir()} == FILES
     brief, result, elapsed = o.data
     rep = json.loads((out / "ok" / "report.json").read_text())
-    assert brief.name == "ok" and result.report == {"n": rep["n"]} and elapsed > 0
+    assert brief.name == "ok" and result.report["n"] == rep["n"] and result.report["samples"] == rep["n"] and elapsed > 0
     assert [c.as_dict() for c in result.limits] == rep["limits"] and result.metrics == rep["metrics"]
     assert (out / "ok" / "spec.yaml").read_bytes() == spec.read_bytes()
     assert o.row == (str(spec), o.data, ExitStatus.OK)

@@ -73,7 +73,10 @@ def test_setpoints_json_and_report_json(crane):
     for j, ax in enumerate(("xT", "yT")):
         for o, key in enumerate(("position", "velocity", "acceleration")):
             assert np.array_equal(np.array(doc["setpoints"][ax][key]), sol.du[o][:, j])
-    assert json.loads(files["report.json"]) == json.loads(json.dumps(result.report))
+    written = json.loads(files["report.json"])
+    manifest = written.pop("manifest")  # what report.json adds about the other files
+    assert written == json.loads(json.dumps(result.report))
+    assert set(manifest) == set(files) - {"report.json"}
     assert files["report.json"].endswith("\n")
     assert files["spec.yaml"] == compiled.raw
 

@@ -30,9 +30,10 @@ def reports(tmp_path_factory):
 
 
 def test_report_json_top_level_keys(reports):
-    row = next(ln for ln in README.splitlines() if ln.startswith("| `report.json` |"))
+    row = next(ln for ln in README.splitlines() if ln.startswith("| `report.json` |") and "`ok`" in ln)
     keys = [k for k in ticks(row) if k not in ("rms_error", "max_error", "max_tilt_deg", "quantity", "axis", "limit",
-                                                "peak", "k", "t", "bytes", "sha256", "samples", "t_first", "t_last", "norm")]
+                                                "peak", "k", "t", "bytes", "sha256", "samples", "t_first", "t_last", "norm",
+                                                "method", "support", "fallback", "max_error_t")]
     assert {"manifest", "residuals", "limit_mode", "hard", "export"} <= set(keys), keys
     optional = {"hard": "paper-crane-hard", "export": "paper-crane-robot"}
     for key in keys:
@@ -55,7 +56,7 @@ def test_auto_weights_keys(reports):
 
 
 def test_hard_keys_and_residuals(reports):
-    m = re.search(r"`report\.json` `hard` gives the(.*?)for\s+each quantity", README, re.S)
+    m = re.search(r"`report\.json` `hard` gives(.*?)for\s+each quantity", README, re.S)
     hard = reports["paper-crane-hard"]
     for key in ticks(m.group(1)):
         assert key in hard["hard"], key
@@ -71,10 +72,11 @@ def test_every_report_has_a_condition_estimate(reports):
 
 
 def test_numerics_residual_keys(reports):
-    m = re.search(r"`report\.json` `residuals` gives(.*?)A solution whose residuals", README, re.S)
-    keys = ticks(m.group(1))
-    assert len(keys) >= 6, keys
+    m = re.search(r"\*\*Conditioning and acceptance\.\*\*(.*?)for information\)", README, re.S)
+    keys = ["backward_error", "backward_error_componentwise", "dynamics_rel", "costate_rel", "input_rel",
+            "condition_estimate", "lsq_residual_rel"]
     for key in keys:
+        assert f"`{key}`" in m.group(1), key
         assert key in reports["paper-crane"]["residuals"], key
     m = re.search(r"the discretisation error \(`(\w+)`, m, and `(\w+)`", README)
     assert set(m.groups()) <= set(reports["paper-crane"]["residuals"])

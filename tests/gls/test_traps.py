@@ -41,7 +41,9 @@ def test_tiny_mu_is_a_clear_exit_3(tmp_path, mu):
     code, err, spec, out = compile_text(tmp_path, PAPER.replace("mu1: 0.5e-3, mu2: 0.5e-3", f"mu1: {mu}, mu2: {mu}"))
     assert code == 3, err
     assert_one_error_line(err, spec)
-    assert "ill-conditioned" in err and "larger weights" in err and "condition estimate" in err, err
+    # too small for the grid (its exponents need more than 16x refinement) or ill-conditioned: said so
+    assert ("too coarse for these weights" in err or ("ill-conditioned" in err and "condition estimate" in err)) \
+        and "larger weights" in err, err
     assert_nothing_written(out)
 
 

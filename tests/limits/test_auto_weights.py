@@ -191,7 +191,7 @@ def test_crane_ramp_input_is_the_path_velocity(paper_problem):
 def test_tolerance_refuses_a_program_that_does_not_follow(tmp_path):
     """2.5 m hoist, 0.3 m/s^2: the smallest tau meeting the limit cuts the corner by about 9 cm;
     with weights.tolerance 0.06 m that is exit 1, naming the acceleration limit that a tau
-    within the tolerance would need; with the default (5 % of 3 m) it compiles."""
+    within the tolerance would need; with the default (20 % of 3 m) it compiles."""
     text = crane_spec("hoist", length=2.5, mass=50, waypoints=[[0, 0], [3, 0], [3, 2]], speed=0.5, dt=0.01,
                       dwell=2, limits="{acceleration: 0.3}", weights="{mode: auto, tolerance: 0.06}")
     path, code, err, _ = compile_spec(tmp_path, text, "hoist")
@@ -215,13 +215,18 @@ def test_tolerance_refuses_a_program_that_does_not_follow(tmp_path):
     assert rep["metrics"]["max_error"] == pytest.approx(rep["weights"]["max_error"], rel=1e-12)
 
 
-def test_default_tolerance_refuses(tmp_path):
+def test_tolerance_refuses_on_the_paper_crane(tmp_path):
     """The paper's crane at 20 ms with mu1 = 4 tau: the smallest tau meeting 0.5 m/s, 3 m/s^2
-    misses the path by 2.4 cm, over 5 % of its 0.32 m extent (1.6 cm): exit 1."""
-    spec = paper_spec(tmp_path, "paper", "{mode: auto, ratio: 4}", "{velocity: 0.5, acceleration: 3.0}", dt=0.02)
+    misses the path by 1.6 cm (at the first kink); with a 1 cm tolerance that is exit 1, with
+    the default (20 % of the 0.32 m extent) it compiles."""
+    spec = paper_spec(tmp_path, "paper", "{mode: auto, ratio: 4, tolerance: 0.01}", "{velocity: 0.5, acceleration: 3.0}",
+                      dt=0.02)
     code, _, err = run_cli("compile", str(spec), "--out", str(tmp_path / "out"), "-q")
     assert code == 1, err
-    assert "does not follow the path" in err and "> tolerance 0.0159923 " in err
+    assert "does not follow the path" in err and "> tolerance 0.01 " in err
+    spec.write_text(spec.read_text().replace(", tolerance: 0.01", ""))
+    code, _, err = run_cli("compile", str(spec), "--out", str(tmp_path / "out"), "-q")
+    assert code == 0, err
 
 
 def test_limits_without_weights_mean_auto(tmp_path):

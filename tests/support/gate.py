@@ -14,7 +14,7 @@ import re
 import shutil
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 STREAMS = ("setpoints.csv", "setpoints.json", "cam.csv", "joint_trajectory.yaml",
            "multi_dof_trajectory.yaml", "program.script")
 TAMPERINGS = ("truncated", "edited", "dropped", "swapped", "other-spec")
