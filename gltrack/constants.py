@@ -12,7 +12,7 @@ __all__ = [
     "DISCRETISATION_TOLERANCE", "ERROR_ESTIMATE_MAX_N", "DEFAULT_MU_RANGE", "MU_TOL",
     "DEFAULT_MEMORY_BUDGET", "MEMORY_BUDGET_ENV", "BANDED_STORE_ENV", "STAGE_PREFIX",
     "COMMAND_LINE", "EXPORT_FORMATS", "CARTESIAN_FORMATS", "UR_PERIOD", "MAX_STREAM_SAMPLES",
-    "SHAPERS", "SIMULATORS",
+    "SHAPERS", "SIMULATORS", "BLAS_THREADS",
 ]
 
 #: limited quantity -> derivative order of the input it bounds (written as u_vel, u_acc, ...)
@@ -47,6 +47,12 @@ MU_TOL = 0.01
 DEFAULT_MEMORY_BUDGET = 8 * 1024**3
 #: environment variable overriding the budget (``compile --memory-budget`` overrides both)
 MEMORY_BUDGET_ENV = "GLTRACK_MEMORY_BUDGET"
+#: BLAS threads of one compile (set by the compiler with threadpoolctl, not left to the
+#: environment): the banded solve is a sequence of small LAPACK calls (band ~ 30-100) where
+#: a second thread only adds synchronisation; measured 0.66x the time of two threads at
+#: n = 40 000, 20x at n = 703 with the support-9 error estimate on a loaded 2-core machine.
+#: ``--jobs N`` runs N processes of one thread each.
+BLAS_THREADS = 1
 #: environment variable: MiB of banded factors kept before chunks are recomputed
 BANDED_STORE_ENV = "GLTRACK_BANDED_STORE_MB"
 

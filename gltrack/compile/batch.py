@@ -7,7 +7,9 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
+from ..constants import BLAS_THREADS
 from ..errors import ExitStatus, GltrackError
 from ..limits.checks import LimitCheck
 from ..spec.build import load_spec
@@ -48,13 +50,24 @@ def violation_message(path: str, c: LimitCheck) -> str:
     return f"{path}: limit violated: {c.describe()}{where}"
 
 
+def _quiet(stage: str) -> None:
+    pass
+
+
 def compile_one(path: str | Path, out: str | Path, solver: str | None, raise_errors: bool = False,
-                memory_budget: int | None = None) -> Outcome:
-    """Load, compile and write one spec; errors become an Outcome (unless ``raise_errors``)."""
+                memory_budget: int | None = None, progress: Callable[[str], None] | None = None,
+                blas_threads: int = BLAS_THREADS) -> Outcome:
+    """Load, compile and write one spec; errors become an Outcome (unless ``raise_errors``).
+
+    ``progress`` is called with each stage's name as it starts (``"reading"``, the stages of
+    :func:`~gltrack.compile.compiler.compile_problem`, ``"writing"``)."""
     t0 = time.perf_counter()
+    say = progress or _quiet
     try:
+        say("reading")
         compiled = load_spec(path, solver=solver, memory_budget=memory_budget)
-        result = compile_problem(compiled)
+        result = compile_problem(compiled, say, blas_threads)
+        say("writing")
         write_outputs(result, compiled, Path(out))
     except GltrackError as exc:
         if raise_errors:

@@ -5,9 +5,12 @@ Pure: a :class:`~gltrack.spec.build.CompiledSpec` in, a :class:`CompileResult` o
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Callable
 
-from ..constants import ERROR_ESTIMATE_MAX_N
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from ..constants import BLAS_THREADS, ERROR_ESTIMATE_MAX_N
 from ..export.pipeline import prepare_export
 from ..gls.driver import accept, accept_discretisation
 from ..gls.problem import Solution, TrackingProblem
@@ -35,15 +38,32 @@ def tracking_metrics(problem: TrackingProblem, sol: Solution) -> dict[str, float
 
 
 
-def compile_problem(compiled: CompiledSpec) -> CompileResult:
-    """Solve a :class:`~gltrack.spec.build.CompiledSpec` and derive everything the writers need."""
+def compile_problem(compiled: CompiledSpec, progress: Callable[[str], None] | None = None,
+                    blas_threads: int = BLAS_THREADS) -> CompileResult:
+    """Solve a :class:`~gltrack.spec.build.CompiledSpec` and derive everything the writers need.
+
+    ``progress`` (optional) is called with the name of each stage as it starts (``"solve"``,
+    ``"error estimate"``, ``"limits"``); ``blas_threads`` bounds the BLAS threads of the
+    solves (:data:`~gltrack.constants.BLAS_THREADS`; the environment is not consulted)."""
+    with threadpool_limits(limits=blas_threads, user_api="blas"):
+        return _compile(compiled, progress or _quiet)
+
+
+def _quiet(stage: str) -> None:
+    pass
+
+
+def _compile(compiled: CompiledSpec, progress: Callable[[str], None]) -> CompileResult:
+    progress("solve")
     problem, sol, limits, extra = solve_for_limits(compiled)  # given weights, weights: auto or hard
     accept(sol)
     want = compiled.spec.error_estimate
     if want is None:  # default: on, except for long programs (the second solve doubles the time)
         want = problem.reference.n <= ERROR_ESTIMATE_MAX_N
     if want and "hard" not in extra:
+        progress("error estimate")
         accept_discretisation(problem, sol, compiled.solver)
+    progress("limits")
     axes = problem.model.inputs
     metrics = tracking_metrics(problem, sol)
     setpoints = {ax: np.column_stack([sol.du[o][:, j] for o in range(4)]) for j, ax in enumerate(axes)}

@@ -13,7 +13,7 @@ import numpy as np
 from ..export.pipeline import export_files
 from ..gls.problem import TrackingProblem
 from ..io.atomic import atomic_output_dir
-from ..io.text import csv_text, json_dumps
+from ..io.text import csv_text, json_dumps, json_float_list
 
 if TYPE_CHECKING:
     from ..spec.build import CompiledSpec
@@ -63,12 +63,42 @@ def setpoints_json(result: CompileResult, problem: TrackingProblem, units: dict[
         "axes": list(result.setpoints),
         "units": units,
         "limits": [c for c in rep["limits"] if c["quantity"] in ("velocity", "acceleration", "jerk")],
-        "t": _times(np.arange(n), rep["dt"]).tolist(),
-        "setpoints": {ax: {"position": arr[:, 0].tolist(), "velocity": arr[:, 1].tolist(),
-                           "acceleration": arr[:, 2].tolist()}
+        "t": _times(np.arange(n), rep["dt"]),
+        "setpoints": {ax: {"position": arr[:, 0], "velocity": arr[:, 1], "acceleration": arr[:, 2]}
                       for ax, arr in result.setpoints.items()},
     }
-    return json.dumps(doc, allow_nan=False) + "\n"
+    return _dumps_with_arrays(doc) + "\n"
+
+
+def _dumps_with_arrays(doc: dict) -> str:
+    """``json.dumps(doc, allow_nan=False)`` where the numpy arrays in ``doc`` are written as
+    lists, the same bytes as ``.tolist()`` would give, by the fast exact writer."""
+    arrays: list[np.ndarray] = []
+
+    def mark(o):
+        if isinstance(o, dict):
+            return {k: mark(v) for k, v in o.items()}
+        if isinstance(o, np.ndarray):
+            arrays.append(o)
+            return _MARK % (len(arrays) - 1)
+        return o
+
+    text = json.dumps(mark(doc), allow_nan=False)
+    pieces = text.split(_MARK_OPEN)
+    out = [pieces[0]]
+    for j, piece in enumerate(pieces[1:]):
+        i, sep, rest = piece.partition(_MARK_CLOSE)
+        if i != str(j) or not sep:  # a string of the spec that looks like a mark: the plain way
+            return json.dumps(doc, allow_nan=False, default=lambda a: a.tolist())
+        out += [json_float_list(arrays[j]), rest]
+    if len(out) != 2 * len(arrays) + 1:
+        return json.dumps(doc, allow_nan=False, default=lambda a: a.tolist())
+    return "".join(out)
+
+
+#: placeholder of the j-th array in the JSON text
+_MARK = "@gltrack-array-%d@"
+_MARK_OPEN, _MARK_CLOSE = '"@gltrack-array-', '@"'
 
 
 def default_units(problem: TrackingProblem) -> dict[str, str]:

@@ -4,11 +4,14 @@ column header of ``setpoints.csv`` (unit suffixes)."""
 from __future__ import annotations
 
 import json
+import re
 from typing import Iterable
 
 import numpy as np
+import orjson
 
-__all__ = ["fmt", "csv_text", "json_dumps", "parse_setpoints_header", "LENGTH_UNITS", "TIME_UNITS"]
+__all__ = ["fmt", "csv_text", "json_dumps", "json_float_list", "parse_setpoints_header",
+           "LENGTH_UNITS", "TIME_UNITS"]
 
 #: factor to SI of each length and time unit a table may be written in
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}
@@ -21,9 +24,66 @@ def fmt(v: float) -> str:
     return "0.0" if r == "-0.0" else r
 
 
+# orjson writes the same shortest round-trip digits as ``repr`` (both pick the closest of the
+# shortest strings) in the same notation, except for magnitudes in [1e-9, 1e-4): a one-digit
+# exponent (``1e-7`` for ``1e-07``) and the decade [1e-5, 1e-4), which repr writes in
+# scientific notation (``2e-05``) and orjson positionally (``0.00002``).  Those values are
+# written as ``null`` by orjson (as NaN) and replaced by their ``repr``, in order.
+_REPR_ONLY = (1e-9, 1e-4)
+
+
+def _orjson_repr(a: np.ndarray) -> bytes:
+    """Text of a finite float array (C order), each value as ``repr`` writes it."""
+    mag = np.abs(a)
+    odd = (mag >= _REPR_ONLY[0]) & (mag < _REPR_ONLY[1])
+    if not odd.any():
+        return orjson.dumps(a, option=orjson.OPT_SERIALIZE_NUMPY)
+    b = a.copy()
+    b[odd] = np.nan
+    pieces = orjson.dumps(b, option=orjson.OPT_SERIALIZE_NUMPY).split(b"null")
+    reprs = [repr(v).encode() for v in a[odd].tolist()]
+    out = [None] * (2 * len(reprs) + 1)
+    out[0::2] = pieces
+    out[1::2] = reprs
+    return b"".join(out)
+
+
+def _float_lines(a: np.ndarray, sep: bytes = b",", newline: bytes | None = b"\n"):
+    """Rows of ``a`` (finite, -0.0 already cleared) as text: joined by ``newline``, or the
+    list of row texts when ``newline`` is None."""
+    rows = _orjson_repr(a)[2:-2].split(b"],[")
+    if sep != b",":
+        rows = [r.replace(b",", sep) for r in rows]
+    return rows if newline is None else newline.join(rows)
+
+
+def json_float_list(a: np.ndarray) -> str:
+    """``json.dumps(a.tolist())`` of a finite 1-D float array (same bytes, ``-0.0`` kept),
+    without building the list; :class:`ValueError` for a non-finite value, as ``json.dumps``
+    with ``allow_nan=False``."""
+    a = np.ascontiguousarray(a, dtype=float)
+    if not np.all(np.isfinite(a)):
+        raise ValueError("Out of range float values are not JSON compliant")
+    return _orjson_repr(a).replace(b",", b", ").decode("ascii")
+
+
 def csv_text(header: list[str], columns: Iterable[np.ndarray], ints: int = 1) -> str:
-    """CSV with a header row; the first ``ints`` columns are written as integers."""
+    """CSV with a header row; the first ``ints`` columns are written as integers, the others
+    as :func:`fmt` (the exact shortest text of each float)."""
     cols = [np.asarray(c) for c in columns]
+    floats = cols[ints:]
+    n = len(cols[0]) if cols else 0
+    if n and floats and all(np.all(np.isfinite(c)) for c in floats):
+        parts = [orjson.dumps(np.ascontiguousarray(c, dtype=np.int64), option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
+                 for c in cols[:ints]]
+        parts.append(_float_lines(np.column_stack([c.astype(float) for c in floats]) + 0.0, newline=None))
+        body = b"\n".join(map(b",".join, zip(*parts))) if ints else b"\n".join(parts[0])
+        return ",".join(header) + "\n" + body.decode("ascii") + "\n"
+    return _csv_text_slow(header, cols, ints)
+
+
+def _csv_text_slow(header: list[str], cols: list[np.ndarray], ints: int) -> str:
+    """The row-by-row writer (non-finite values: ``nan``, ``inf``)."""
     lines = [",".join(header)]
     as_lists = [c.astype(np.int64).tolist() if i < ints else c.astype(float).tolist()
                 for i, c in enumerate(cols)]
