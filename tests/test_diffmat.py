@@ -96,3 +96,18 @@ def test_rejects_order_and_size():
         differentiation_matrix(4, 0.1, 5, 1)
     with pytest.raises(ValueError, match="dt"):
         differentiation_matrix(20, 0.0, 5, 1)
+
+
+def test_apply_derivative_is_the_sparse_product_bit_for_bit():
+    # unpack applies D_k without the matrix: same products, same order, same bits
+    from gltrack.core.diffmat import apply_derivative
+
+    rng = np.random.default_rng(5)
+    for support in (3, 5, 7, 9, 15):
+        for order in range(1, min(support, 7)):
+            for shape in [(40,), (300, 3), (support, 2)]:
+                y = rng.standard_normal(shape) * 10.0 ** rng.integers(-5, 5, shape)
+                y[::7] = 0.0
+                got = apply_derivative(y, 0.01, support, order)
+                want = np.asarray(differentiation_matrix(shape[0], 0.01, support, order) @ y)
+                assert got.tobytes() == want.tobytes(), (support, order, shape)

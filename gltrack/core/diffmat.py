@@ -11,10 +11,15 @@ larger constant).
 
 from __future__ import annotations
 
-import numpy as np
-import scipy.sparse as sp
+from functools import lru_cache
+from typing import TYPE_CHECKING
 
-__all__ = ["fornberg_weights", "stencil_table", "differentiation_matrix"]
+import numpy as np
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
+
+__all__ = ["fornberg_weights", "stencil_table", "differentiation_matrix", "apply_derivative"]
 
 
 def fornberg_weights(offsets: np.ndarray, order: int) -> np.ndarray:
@@ -56,8 +61,15 @@ def stencil_table(support: int, order: int = 1) -> np.ndarray:
     ``support`` points (``i = support // 2`` is the centred interior stencil).
     """
     _check_support(support, order)
+    return _table(int(support), int(order)).copy()
+
+
+@lru_cache(maxsize=64)
+def _table(support: int, order: int) -> np.ndarray:
     grid = np.arange(support, dtype=float)
-    return np.array([fornberg_weights(grid - i, order) for i in range(support)])
+    t = np.array([fornberg_weights(grid - i, order) for i in range(support)])
+    t.setflags(write=False)
+    return t
 
 
 def differentiation_matrix(n: int, dt: float, support: int = 5, order: int = 1) -> sp.csr_matrix:
@@ -70,19 +82,50 @@ def differentiation_matrix(n: int, dt: float, support: int = 5, order: int = 1) 
     support : odd number of points in each local polynomial fit.
     order : derivative order (``1 <= order < support``).
     """
-    _check_support(support, order)
-    if n < support:
-        raise ValueError(f"need at least support={support} samples, got n={n}")
-    if not (dt > 0 and np.isfinite(dt)):
-        raise ValueError(f"dt must be positive and finite, got {dt}")
+    import scipy.sparse as sp  # noqa: PLC0415 (only the sparse method, hard limits and verify build matrices)
+
+    _check_grid(n, dt, support, order)
     half = support // 2
-    table = stencil_table(support, order) / dt**order
+    table = _table(support, order) / dt**order
     rows = np.repeat(np.arange(n), support)
     starts = np.clip(np.arange(n) - half, 0, n - support)
     cols = (starts[:, None] + np.arange(support)[None, :]).ravel()
     pos = np.arange(n) - starts  # position of the sample inside its window
     vals = table[pos].ravel()
     return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+
+
+def apply_derivative(y: np.ndarray, dt: float, support: int = 5, order: int = 1) -> np.ndarray:
+    """``differentiation_matrix(n, dt, support, order) @ y`` for ``y`` of shape ``(n,)`` or
+    ``(n, c)``, without building the matrix: the same products summed in the same order
+    (window entries left to right, from zero), so the same bits as the sparse product."""
+    y = np.asarray(y, dtype=float)
+    n = y.shape[0]
+    _check_grid(n, dt, support, order)
+    table = _table(support, order) / dt**order
+    half = support // 2
+    out = np.zeros(y.shape)
+    inner = out[half:n - half]
+    ni = n - 2 * half
+    wc = table[half]
+    for j in range(support):
+        inner += wc[j] * y[j:j + ni]
+    for k in list(range(half)) + list(range(n - half, n)):
+        st = 0 if k < half else n - support
+        row = table[k - st]
+        acc = out[k]
+        for j in range(support):
+            acc += row[j] * y[st + j]
+        out[k] = acc
+    return out
+
+
+def _check_grid(n: int, dt: float, support: int, order: int) -> None:
+    _check_support(support, order)
+    if n < support:
+        raise ValueError(f"need at least support={support} samples, got n={n}")
+    if not (dt > 0 and np.isfinite(dt)):
+        raise ValueError(f"dt must be positive and finite, got {dt}")
 
 
 def _check_support(support: int, order: int) -> None:

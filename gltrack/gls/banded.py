@@ -256,9 +256,10 @@ def _row_blocks(problem: TrackingProblem):
     return blocks, is_bc, rhs_fix, (x0, u0, xf, uf)
 
 
-def banded_system(problem: TrackingProblem) -> BandedSystem:
+def banded_system(problem: TrackingProblem, kinks: np.ndarray | None = None) -> BandedSystem:
     """The scaled square system in band form (same rows, weights and scaling as
-    :func:`gltrack.gls.sparse.assemble` and :func:`gltrack.gls.sparse.solve_sparse`)."""
+    :func:`gltrack.gls.sparse.assemble` and :func:`gltrack.gls.sparse.solve_sparse`);
+    ``kinks``: :func:`~gltrack.gls.discretise.kink_corrections` of ``problem`` if known."""
     model, ref = problem.model, problem.reference
     p, q = model.p, model.q
     n, S = ref.n, problem.support
@@ -307,7 +308,7 @@ def banded_system(problem: TrackingProblem) -> BandedSystem:
     special = {}
     f = np.zeros((n, w))
     f[:, p:2 * p] = ref.xi @ model.C
-    f += kink_corrections(problem, None, input_equation_coeffs(problem.mus))
+    f += kink_corrections(problem, None, input_equation_coeffs(problem.mus)) if kinks is None else kinks
     for (k, r), v in rhs_fix.items():
         f[k, r] = v
     f *= rw_int[None, :]
@@ -512,7 +513,7 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, keep_from: int) -> tuple[np.n
     return y, min_piv
 
 
-def solve_banded(problem: TrackingProblem) -> tuple[np.ndarray, dict[str, float]]:
+def solve_banded(problem: TrackingProblem, kinks: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, float]]:
     """Solve the GLS system with the chunked banded LU (see the module docstring).
 
     Returns ``z`` (time-major ``[x, lambda, u]`` per sample) and solver figures: the relative
@@ -521,7 +522,7 @@ def solve_banded(problem: TrackingProblem) -> tuple[np.ndarray, dict[str, float]
     ill-conditioned system: high derivative orders, long stencils) one step of iterative
     refinement is taken, at the cost of a second sweep.
     """
-    return solve_banded_system(banded_system(problem))
+    return solve_banded_system(banded_system(problem, kinks))
 
 
 def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float]]:

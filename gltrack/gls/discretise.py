@@ -22,14 +22,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..core.diffmat import differentiation_matrix, stencil_table
 from ..core.model import augmented_system, rest_state
 from ..errors import IllPosedError
 from .problem import TrackingProblem
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 __all__ = ["stencil_tables", "chain_matrices", "input_equation_coeffs", "kink_corrections",
            "RestConditions", "rest_conditions"]
@@ -50,6 +53,8 @@ def stencil_tables(support: int, dt: float, m: int) -> list:
 
 def chain_matrices(n: int, dt: float, support: int, m: int) -> list[sp.csr_matrix]:
     """``[I, D_1, ..., D_2m]``: local-polynomial derivative matrices of each order."""
+    import scipy.sparse as sp  # noqa: PLC0415 (the banded method never builds a matrix)
+
     if 2 * m >= support:
         raise IllPosedError(
             f"support {support} is too short for derivative order {2 * m} "
@@ -104,7 +109,7 @@ def rest_conditions(problem: TrackingProblem) -> RestConditions:
     xf, uf = rest_state(problem.model, ref.xi[-1])
     return RestConditions(x0, u0, xf, uf, ref.n, problem.m)
 
-def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix],
+def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix] | None,
                      coeffs: np.ndarray) -> np.ndarray:
     """Truncation error of the stencils at the kinks of the reference, shape ``(n, w)``.
 
@@ -116,6 +121,9 @@ def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix],
     solution at O(dt^2) whatever the support.  ``sigma_j`` is known in closed form, so its
     stencil error is computed exactly and moved to the right-hand side; what remains is the
     truncation error of smooth functions, of the stencil's full order.
+
+    (``chain`` is not used; it is kept for the callers that have it.)  The solve computes
+    this once and hands it to the method and to the residual check.
     """
     model, ref = problem.model, problem.reference
     p, q, n = model.p, model.q, ref.n

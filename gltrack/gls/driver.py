@@ -22,17 +22,18 @@ from ..constants import (
     RESIDUAL_TOLERANCE,
     SOLVERS,
 )
+from ..core.diffmat import apply_derivative
 from ..core.model import rest_state
-from ..errors import SolveError
+from ..errors import IllPosedError, SolveError
 from .banded import solve_banded
-from .discretise import chain_matrices, input_equation_coeffs, kink_corrections, rest_conditions
+from .discretise import input_equation_coeffs, kink_corrections, rest_conditions
 from .problem import Solution, TrackingProblem
 from .sparse import solve_sparse
 
 __all__ = ["METHODS", "DEFAULT_METHOD", "solve", "unpack", "accept", "discretisation_error_estimate",
            "accept_discretisation"]
 
-#: solver name (:data:`gltrack.constants.SOLVERS`) -> function(problem) -> (z, info)
+#: solver name (:data:`gltrack.constants.SOLVERS`) -> function(problem, kinks=None) -> (z, info)
 METHODS = dict(zip(SOLVERS, (solve_banded, solve_sparse)))
 DEFAULT_METHOD = SOLVERS[0]
 
@@ -49,35 +50,43 @@ def solve(problem: TrackingProblem, method: str | None = None) -> Solution:
     xi0 = problem.reference.xi[0].copy()
     x_c, u_c = rest_state(problem.model, xi0)
     shifted = replace(problem, reference=replace(problem.reference, xi=problem.reference.xi - xi0))
-    z, info = METHODS[method](shifted)
-    sol = unpack(shifted, z, method, info)
+    # the kink corrections of the right-hand side: computed once, for the method and the residuals
+    kinks = kink_corrections(shifted, None, input_equation_coeffs(problem.mus))
+    z, info = METHODS[method](shifted, kinks=kinks)
+    sol = unpack(shifted, z, method, info, kinks=kinks)
     sol.x += x_c
     sol.u += u_c
     sol.du[0] = sol.u
     return sol
 
 
-def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str, float]) -> Solution:
+def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str, float],
+           kinks: np.ndarray | None = None) -> Solution:
     """Split ``z`` into named signals and compute solver-independent accuracy figures:
     the residual of every discretised equation (relative to the size of its terms) and the
-    boundary-condition error, in physical units."""
+    boundary-condition error, in physical units.  ``kinks`` is
+    :func:`~gltrack.gls.discretise.kink_corrections` of ``problem`` where the caller has it."""
     model, ref = problem.model, problem.reference
     p, q, n = model.p, model.q, ref.n
     if not np.all(np.isfinite(z)):
         raise SolveError("the solve produced non-finite values (the problem is numerically singular)")
     Z = z.reshape(n, 2 * p + q)
     x, lam, u = Z[:, :p], Z[:, p:2 * p], Z[:, 2 * p:]
-    chain = chain_matrices(n, ref.dt, problem.support, problem.m)
-    du = [np.asarray(Dk @ u) for Dk in chain]
+    S, dt = problem.support, ref.dt
+    if 2 * problem.m >= S:
+        raise IllPosedError(f"support {S} is too short for derivative order {2 * problem.m} "
+                            f"(needs support >= {2 * problem.m + 1})")
+    # D_k u for k = 0..2m (the products of the sparse D_k, bit for bit, without the matrices)
+    du = [u + 0.0] + [apply_derivative(u, dt, S, k) for k in range(1, 2 * problem.m + 1)]
     res = {k: float(v) for k, v in info.items()}
     m = problem.m
     A, B, C = model.A, model.B, model.C
     inner = slice(1, n - 1)
-    ker = kink_corrections(problem, chain, input_equation_coeffs(problem.mus))
-    dx = chain[1] @ x
+    ker = kink_corrections(problem, None, input_equation_coeffs(problem.mus)) if kinks is None else kinks
+    dx = apply_derivative(x, dt, S, 1)
     fx = x @ A.T + u @ B.T
     res["dynamics_rel"] = _rel((dx - fx - ker[:, :p])[inner], np.abs(dx).max(), np.abs(fx).max())
-    dl = chain[1] @ lam
+    dl = apply_derivative(lam, dt, S, 1)
     fl = -(x @ (C.T @ C)) - lam @ A + ref.xi @ C
     res["costate_rel"] = _rel((dl - fl - ker[:, p:2 * p])[inner], np.abs(dl).max(), np.abs(fl).max())
     coeffs = input_equation_coeffs(problem.mus)

@@ -37,7 +37,7 @@ class GLSSystem:
     col_scale: np.ndarray  # z = col_scale * y: the solver works on y
 
 
-def assemble(problem: TrackingProblem) -> GLSSystem:
+def assemble(problem: TrackingProblem, kinks: np.ndarray | None = None) -> GLSSystem:
     """Build the sparse weighted system and the boundary conditions (generic path)."""
     model, ref = problem.model, problem.reference
     A, B, C = model.A, model.B, model.C
@@ -74,7 +74,7 @@ def assemble(problem: TrackingProblem) -> GLSSystem:
     hu = np.zeros((n, q))
     G = sp.vstack([Gx, Gl, Gu]).tocsr()
     h = np.concatenate([hx, hl, hu], axis=1)  # (n, w): time-major, like the rows below
-    h += kink_corrections(problem, chain, coeffs)
+    h += kink_corrections(problem, chain, coeffs) if kinks is None else kinks
     # reorder rows time-major: row block k holds the x-, lambda- and u-rows of sample k
     perm = _time_major_rows(n, (p, p, q))
     G = G[perm]
@@ -146,7 +146,7 @@ def _column_scales(G: sp.csr_matrix, n: int, w: int) -> np.ndarray:
     return np.tile(1.0 / per_signal, n)
 
 
-def solve_sparse(problem: TrackingProblem) -> tuple[np.ndarray, dict[str, float]]:
+def solve_sparse(problem: TrackingProblem, kinks: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, float]]:
     """Generic path: assemble with scipy.sparse and factor with SuperLU.
 
     The boundary conditions replace as many collocation rows as there are conditions, so
@@ -160,7 +160,7 @@ def solve_sparse(problem: TrackingProblem) -> tuple[np.ndarray, dict[str, float]
     """
     import scipy.sparse.linalg as spla  # noqa: PLC0415 (loaded only by this method)
 
-    sysm = assemble(problem)
+    sysm = assemble(problem, kinks)
     G = sysm.G @ sp.diags(sysm.col_scale)
     E = sysm.E @ sp.diags(sysm.col_scale)
     e_norm = sp.linalg.norm(E, axis=1)

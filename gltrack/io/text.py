@@ -4,7 +4,6 @@ column header of ``setpoints.csv`` (unit suffixes)."""
 from __future__ import annotations
 
 import json
-import re
 from typing import Iterable
 
 import numpy as np
