@@ -109,6 +109,21 @@ def test_recomputed_chunks_agree(monkeypatch):
     assert rel(z_re, z_keep) < 1e-10
 
 
+def test_partial_budget_keeps_the_last_factors(monkeypatch):
+    """A budget for some of the factors: the earliest kept ones are dropped as later ones
+    come in, the dropped ones are refactored, and the solution is the same bits (the same
+    factorisations, and the stored factors lose only superdiagonals that are exactly zero)."""
+    prob = paper(repeat=24)
+    monkeypatch.setattr(banded, "POOL_BYTES", 0)
+    z_keep, info_keep = banded.solve_banded(prob)
+    assert info_keep["recomputed_chunks"] == 0
+    n_mid = info_keep["chunks"] - 2
+    monkeypatch.setattr(banded, "STORE_BUDGET", 3 * 2**20)  # a few of the ~1.6 MB factors
+    z_re, info_re = banded.solve_banded(prob)
+    assert 0 < info_re["recomputed_chunks"] < n_mid
+    assert np.array_equal(z_re, z_keep)
+
+
 def random_problem(seed):
     """A random stable LTI system: q = r inputs and outputs, p = q or 2q states, A shifted
     so that its eigenvalues have real parts <= -0.3; random B, C, weights and stencil."""

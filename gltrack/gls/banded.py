@@ -27,8 +27,9 @@ chunk without widening it.  Only the chunk's upper factor (``kl + ku + 1`` value
 and its transformed right-hand side are kept for the back substitution.  The first and
 last chunks are factored with the wider band their corner rows need.
 
-Memory.  The upper factor costs ``(2 bw + 1)`` doubles per unknown; where that exceeds
-``STORE_BUDGET`` bytes, only the last chunks keep it and the others are factored again from
+Memory.  The upper factor costs up to ``(2 bw + 1)`` doubles per unknown (stored without its
+superdiagonals that pivoting left zero, about ``4 bw / 3 + 1``); where the factors exceed
+``STORE_BUDGET`` bytes, only the last chunks keep them and the others are factored again from
 a checkpoint (their ``bw`` left-over rows) during the back substitution, so memory stays
 bounded while time is at most about twice the factorisation.  Time and memory are linear
 in ``n``.
@@ -55,6 +56,8 @@ __all__ = ["solve_banded", "solve_banded_system", "BandedSystem", "banded_system
 STORE_BUDGET = int(float(os.environ.get(BANDED_STORE_ENV, "1024")) * 2**20)
 #: the factors of solves up to this size stay allocated per thread for the next solve
 POOL_BYTES = int(float(os.environ.get("GLTRACK_BANDED_POOL_MB", "256")) * 2**20)
+#: rows per block of the residual product (bounds its temporary to about 4 MB)
+MATVEC_ROWS = 8192
 #: samples per chunk (the last chunk takes the remainder)
 CHUNK_SAMPLES = 512
 #: one step of iterative refinement where the normwise backward error exceeds this
@@ -141,7 +144,9 @@ class BandedSystem:
         N = n * w
         out = np.empty((n, w))
         win = np.lib.stride_tricks.sliding_window_view(y, S * w)[::w]
-        out[half:n - half] = win @ self.window.T
+        # in blocks of rows: the product copies its strided operand (S w values per row)
+        for lo in range(0, len(win), MATVEC_ROWS):
+            out[half + lo:half + min(lo + MATVEC_ROWS, len(win))] = win[lo:lo + MATVEC_ROWS] @ self.window.T
         for k, blk in self.special.items():
             P = np.arange(k * w, (k + 1) * w)
             cols = P[:, None] + np.arange(-2 * self.bw, 2 * self.bw + 1)[None, :]
@@ -455,26 +460,36 @@ def release_workspace() -> None:
     _local.__dict__.pop("ws", None)
 
 
-def _pass(sysm: BandedSystem, plan, f: np.ndarray, keep_from: int) -> tuple[np.ndarray, float]:
-    """One factor-and-solve sweep for the right-hand side ``f``: returns ``(y, min_pivot)``."""
+def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndarray, float, int]:
+    """One factor-and-solve sweep for the right-hand side ``f``: returns ``(y, min_pivot,
+    recomputed)``.
+
+    The upper factors are kept for the back substitution up to ``budget`` bytes: each is
+    stored without its leading all-zero superdiagonals (partial pivoting fills about 40 of
+    the ``kl + ku`` the band allows), and when the budget is full the earliest kept factor
+    is dropped, so the factors kept are the last ones that fit; a dropped chunk is factored
+    again from its checkpoint (the rows the previous chunk left over) during the back
+    substitution."""
     N = sysm.n * sysm.w
     bw = sysm.bw
     nchunks = len(plan)
-    kept = sum((min(kl, bw) + ku + 1) * (b - a) * 8 for i, (a, b, kl, ku) in enumerate(plan)
-               if keep_from <= i < nchunks - 2)
-    pooled = kept <= POOL_BYTES
+    est = sum((min(kl, bw) + ku + 1) * (b - a) * 8 for i, (a, b, kl, ku) in enumerate(plan) if i < nchunks - 2)
+    pooled = est <= min(POOL_BYTES, budget)
     if not pooled:  # do not hold on to a large pool
         cache = _local.__dict__.get("ws", {})
         for k in [k for k in cache if k.startswith("U")]:
             del cache[k]
     y = np.empty(N)
     stored: dict[int, tuple] = {}
+    kept_bytes = 0
+    first_kept = 0  # chunks before this one were dropped (or never kept)
+    keep_from = None  # chunks before this one are not kept (set at the first interior chunk)
     checkpoints: dict[int, tuple] = {}
     pend = pend_rhs = None
     min_piv = np.inf
     for i, (a, b, kl, ku) in enumerate(plan):
         last = i == nchunks - 1
-        if i < keep_from:
+        if i < nchunks - 2:
             checkpoints[i] = (pend, pend_rhs)
         slot = "last" if last else "ab%d" % (i % 2)
         lu, coup, yv, pend, pend_rhs, mp = _factor_chunk(sysm, a, b, kl, ku, pend, pend_rhs,
@@ -490,12 +505,31 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, keep_from: int) -> tuple[np.n
             y[a:] = _usolve(lu, kl + ku, N - a, yv)
         elif i == nchunks - 2:
             stored[i] = (lu, coup, yv, kl + ku)  # still in its work array for the backward pass
-        elif i >= keep_from:
-            # U's rows reach at most bw + ku past the diagonal (kl may be padded)
+        else:
+            # U's rows reach at most bw + ku past the diagonal (kl may be padded); the
+            # farthest superdiagonals are zero in practice: keep from the first nonzero one
             kt = min(kl, bw) + ku
+            band = lu[kl + ku - kt:kl + ku + 1, :c]
+            top = int(np.argmax(band.any(axis=1)))
+            kt -= top
+            size = (kt + 1) * c * 8
+            if keep_from is None and i >= 1:
+                # the factors to come are as wide as this interior one: keep the last that fit
+                keep_from = _keep_from(plan, kt + 1, budget)
+                for j in [j for j in stored if j < keep_from]:  # chunk 0: refactored instead
+                    kept_bytes -= stored.pop(j)[0].nbytes
+            if size > budget or (keep_from is not None and i < keep_from):
+                continue
             Us = _store(i, kt + 1, c, pooled)
-            Us[:] = lu[kl + ku - kt:kl + ku + 1, :c]
+            Us[:] = band[top:]
             stored[i] = (Us, coup, yv, kt)
+            kept_bytes += size
+            while kept_bytes > budget:  # drop the earliest kept factors
+                while first_kept not in stored:
+                    first_kept += 1
+                old = stored.pop(first_kept)
+                kept_bytes -= old[0].nbytes
+    recomputed = 0
     for i in range(nchunks - 2, -1, -1):
         a, b, kl, ku = plan[i]
         if i in stored:
@@ -504,13 +538,26 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, keep_from: int) -> tuple[np.n
             pin, pin_rhs = checkpoints.pop(i)
             lu, coup, yv, *_ = _factor_chunk(sysm, a, b, kl, ku, pin, pin_rhs, False, "ab0", f)
             kt = kl + ku
+            recomputed += 1
         c = b - a
         rhs = yv.copy()
         rhs[c - coup.shape[0]:] -= coup @ y[b:b + coup.shape[1]]
         y[a:b] = _usolve(lu, kt, c, rhs)
     if not np.all(np.isfinite(y)):
         raise SolveError("the banded solve produced non-finite values")
-    return y, min_piv
+    return y, min_piv, recomputed
+
+
+def _keep_from(plan, rows: int, budget: int) -> int:
+    """The first chunk whose factor is kept: the last chunks (not the final two, which keep
+    theirs in their work arrays) whose ``rows x columns`` factors fit ``budget`` bytes."""
+    keep, total = len(plan) - 2, 0
+    for j in range(len(plan) - 3, -1, -1):
+        total += rows * (plan[j][1] - plan[j][0]) * 8
+        if total > budget:
+            break
+        keep = j
+    return keep
 
 
 def solve_banded(problem: TrackingProblem, kinks: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, float]]:
@@ -530,16 +577,6 @@ def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float
     n, w, bw = sysm.n, sysm.w, sysm.bw
     plan = _plan(n, w, bw, sysm.support)
     nchunks = len(plan)
-    # which chunks keep their upper factor for the back substitution: the last ones, up to
-    # STORE_BUDGET bytes; chunk nchunks-2 keeps it in its work array for free
-    keep_from = max(nchunks - 2, 0)
-    total = 0
-    for i in range(nchunks - 3, -1, -1):
-        a, b, kl, ku = plan[i]
-        total += (min(kl, bw) + ku + 2) * (b - a) * 8
-        if total > STORE_BUDGET:
-            break
-        keep_from = i
     fnorm = max(np.linalg.norm(sysm.f), 1e-300)
     knorm = sysm.norm_inf()
 
@@ -548,11 +585,11 @@ def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float
         back = np.abs(r).max() / (knorm * np.abs(y).max() + np.abs(sysm.f).max())
         return r, float(np.linalg.norm(r) / fnorm), float(back)
 
-    y, min_piv = _pass(sysm, plan, sysm.f, keep_from)
+    y, min_piv, recomputed = _pass(sysm, plan, sysm.f, STORE_BUDGET)
     res, res_rel, back = figures(y)
     steps = 0
     if back > REFINE_ABOVE:  # LU was not backward stable here (pivot growth): refine once
-        dy, _ = _pass(sysm, plan, res, keep_from)
+        dy, _, _ = _pass(sysm, plan, res, STORE_BUDGET)
         r2, rr2, b2 = figures(y + dy)
         if b2 < back:
             y, res_rel, back, steps = y + dy, rr2, b2, 1
@@ -564,7 +601,7 @@ def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float
         "backward_error": back,
         "min_pivot": float(min_piv),
         "chunks": float(nchunks),
-        "recomputed_chunks": float(keep_from),
+        "recomputed_chunks": float(recomputed),
         "refinement_steps": float(steps),
     }
     z = (y.reshape(n, w) * sysm.col_scale[None, :]).ravel()
