@@ -4,7 +4,11 @@
 picklable :class:`Outcome`; ``run_batch`` runs it in-process (``jobs == 1``) or in a
 ``ProcessPoolExecutor`` (``jobs > 1``), prints each spec's messages on stderr in input order
 as soon as everything before it has finished, and shows a rich progress bar on stderr when
-that is a terminal and the batch is long (never in ``--quiet`` or non-terminal use).
+that is a terminal and the batch is long (never in ``--quiet`` or non-terminal use); in
+process, a compile that runs longer than two seconds shows its stage on stderr (in the
+bar's description when there is one), on a terminal only and never with ``--quiet``.
+Workers use one BLAS thread each (:data:`gltrack.constants.BLAS_THREADS`), so ``--jobs N``
+runs N threads of BLAS in all.
 
 Without ``keep_going`` the batch stops at the first spec that cannot be compiled (a bad
 spec, a failed solve): specs not yet started are not compiled; with ``--jobs`` the ones
@@ -22,7 +26,7 @@ from typing import Callable
 
 from ..compile.batch import Outcome, compile_one
 from ..errors import ExitStatus
-from .console import error_line
+from .console import StageLine, error_line
 
 __all__ = ["run_batch", "default_jobs", "PROGRESS_MIN_SPECS"]
 
@@ -75,7 +79,16 @@ def run_batch(specs: list[Path], out: Path, solver: str | None, *, keep_going: b
     try:
         if jobs == 1:
             for i, path in enumerate(specs):
-                o = compile_one(path, out, solver, raise_errors, memory_budget)
+                if progress is None and not quiet and sys.stderr.isatty():
+                    # a long compile shows its stage (solve, error estimate, writing) on stderr
+                    with StageLine(str(path)) as line:
+                        o = compile_one(path, out, solver, raise_errors, memory_budget, line.stage)
+                elif progress is not None:
+                    def stage(name: str, path=path) -> None:
+                        progress.update(task, description=f"{path}: {name}")
+                    o = compile_one(path, out, solver, raise_errors, memory_budget, stage)
+                else:
+                    o = compile_one(path, out, solver, raise_errors, memory_budget)
                 done[i] = o
                 if task is not None:
                     progress.update(task, advance=1, description=str(path))
