@@ -3,7 +3,7 @@
 #   make test      set up .venv with the test extras, run the test suite
 #   make fuzz      the fuzz and kill tests with many more cases (GLTRACK_FUZZ_EXAMPLES, GLTRACK_KILL_ROUNDS)
 #   make programs  compile only the specs that changed into out/<name>/, then gate all with gltrack check
-#   make bench     benchmark the solvers (banded, sparse, CVXPY+Clarabel): prints a table, writes out/bench.json
+#   make bench     benchmark the solvers (banded, sparse, CVXPY+Clarabel) and whole `gltrack compile` runs: prints a table, writes out/bench.json
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin

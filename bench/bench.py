@@ -172,9 +172,45 @@ def child_end_to_end(repeat: int) -> dict:
             "total_s": t2 - t0, "residuals": sol.residuals}
 
 
+def child_generic(repeat: int) -> dict:
+    """The GLS system solved the generic way: ``L`` and the constraints assembled with
+    scipy.sparse (:func:`gltrack.gls.sparse.assemble`), then one ``spsolve`` (SuperLU) of the
+    augmented KKT system of ``min |G z - h|^2  s.t.  E z = e``::
+
+        [ I   G   0  ] [r]   [h]
+        [ G^T 0   E^T] [z] = [0]
+        [ 0   E   0  ] [v]   [e]
+    """
+    import numpy as np
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from gltrack.gls import banded
+    from gltrack.gls.sparse import assemble
+
+    problem = make_problem(repeat)
+    t0 = time.perf_counter()
+    sysm = assemble(problem)
+    G = (sysm.G @ sp.diags(sysm.col_scale)).tocsr()
+    E = (sysm.E @ sp.diags(sysm.col_scale)).tocsr()
+    mg, nz = G.shape
+    K = sp.bmat([[sp.identity(mg), G, None], [G.T, None, E.T], [None, E, None]], format="csc")
+    rhs = np.concatenate([sysm.h, np.zeros(nz), sysm.e])
+    t1 = time.perf_counter()
+    sol = spla.spsolve(K, rhs)
+    t2 = time.perf_counter()
+    z = sysm.col_scale * sol[mg:mg + nz]
+    zb, _ = banded.solve_banded(problem)
+    return {"n": problem.reference.n, "assembly_s": t1 - t0, "spsolve_s": t2 - t1, "total_s": t2 - t0,
+            "kkt_size": int(K.shape[0]), "kkt_nnz": int(K.nnz),
+            "max_rel_diff_to_banded": float(np.abs(z - zb).max() / np.abs(zb).max())}
+
+
 def child_main(argv):
     kind = argv[0]
-    if kind == "gls":
+    if kind == "generic":
+        res = child_generic(int(argv[1]))
+    elif kind == "gls":
         res = child_gls(argv[1], int(argv[2]), int(argv[3]))
     elif kind == "cvxpy":
         res = child_cvxpy(int(argv[1]), int(argv[2]))
@@ -221,6 +257,58 @@ def compile_time():
     times.sort()
     return {"command": f"{exe} compile specs/paper-crane.yaml --out <tmp> --quiet",
             "median_s": times[1], "all_s": times}
+
+
+def _timed(cmd, env=None) -> tuple[float, float, int]:
+    """Wall time, peak RSS (MB, ``ru_maxrss`` of the child from ``wait4``) and exit status."""
+    t0 = time.perf_counter()
+    p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT)
+    _, status, ru = os.wait4(p.pid, 0)
+    wall = time.perf_counter() - t0
+    p.stderr.close()
+    return wall, ru.ru_maxrss / 1024, os.waitstatus_to_exitcode(status)
+
+
+def whole_process(quick: bool) -> dict:
+    """``gltrack compile`` of the long specs (bench/long_spec.py) as a user runs it, a fresh
+    process each, beside ``python -c "import numpy, scipy.linalg, yaml"`` and the generic
+    sparse solve of the same GLS system, all in this run.  The compile children get the
+    environment without ``OPENBLAS_NUM_THREADS``: the compiler sets its BLAS threads itself."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    from long_spec import spec
+
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    base_cmd = [sys.executable, "-c", "import numpy, scipy.linalg, yaml"]
+    out: dict = {"baseline_command": " ".join(base_cmd[1:]), "cases": []}
+    loops = [(1, 7), (100, 3)] + ([] if quick else [(2490, 1)])
+    with tempfile.TemporaryDirectory() as tmp:
+        base = []
+        for lp, reps in loops:
+            path = Path(tmp) / f"long-{lp}.yaml"
+            path.write_text(spec(lp))
+            cmd = [sys.executable, "-m", "gltrack", "compile", str(path), "--out", str(Path(tmp) / "out"), "--quiet"]
+            times, peaks = [], []
+            for _ in range(reps):
+                if lp == 1:  # the baseline, interleaved with the case it is compared to
+                    base.append(_timed(base_cmd, env)[0])
+                wall, peak, rc = _timed(cmd, env)
+                if rc not in (0, 1):
+                    times = None
+                    break
+                times.append(wall)
+                peaks.append(peak)
+            row = {"loops": lp, "repeats": reps}
+            if times is None:
+                row["error"] = f"exit {rc}"
+            else:
+                row.update(median_s=float(sorted(times)[len(times) // 2]), all_s=times, peak_mb=max(peaks))
+            out["cases"].append(row)
+            print(f"  whole process, {lp} loops: done", file=sys.stderr, flush=True)
+        out["baseline_median_s"] = float(sorted(base)[len(base) // 2])
+        out["baseline_all_s"] = base
+    out["generic_40k"] = run_child(["generic", 100], 1800)
+    return out
 
 
 def fmt(v, unit=""):
@@ -281,6 +369,7 @@ def main():
         print(f"  {label}: done", file=sys.stderr, flush=True)
     if not args.quick:
         results["end_to_end_1e6"] = run_child(["e2e", 2481], 900)
+    results["whole_process"] = whole_process(args.quick)
     results["compile_paper_crane"] = compile_time()
     results["machine"]["loadavg_end"] = os.getloadavg()
 
@@ -318,6 +407,28 @@ def main():
             print(f"n={e['n']} end to end (path + assemble + solve + unpack residuals, fresh "
                   f"process): {e['total_s']:.1f} s in-process, {e['process_s']:.1f} s whole "
                   f"process, peak {e['maxrss_mb']:.0f} MB")
+    wp = results["whole_process"]
+    print("\nwhole process: gltrack compile of bench/long_spec.py LOOPS (fresh process, median; "
+          "peak = ru_maxrss of the child)")
+    print(f"  baseline  {wp['baseline_command']}: {wp['baseline_median_s'] * 1e3:.0f} ms")
+    gen = wp.get("generic_40k", {})
+    rows = {c["loops"]: c for c in wp["cases"]}
+    for c in wp["cases"]:
+        if "error" in c:
+            print(f"  {c['loops']:>5} loops: {c['error']}")
+            continue
+        n = {1: 703, 100: 40426, 2490: 1001007}.get(c["loops"], "?")
+        extra = ""
+        if c["loops"] == 1:
+            extra = f"  {c['median_s'] / wp['baseline_median_s']:.2f}x the import baseline (target <= 1.5x)"
+        if c["loops"] == 100 and "total_s" in gen:
+            extra = (f"  generic sparse solve {gen['total_s']:.2f} s (assembly {gen['assembly_s']:.2f} + "
+                     f"spsolve {gen['spsolve_s']:.2f}): {gen['total_s'] / c['median_s']:.1f}x slower (target >= 8x)")
+        if c["loops"] == 2490 and "median_s" in rows.get(100, {}):
+            extra = f"  {c['median_s'] / rows[100]['median_s']:.1f}x the 40k time (target <= 30x, <= 15 s, <= 1.5 GB)"
+        print(f"  n = {n:>9}: {c['median_s']:7.2f} s  peak {c['peak_mb']:6.0f} MB{extra}")
+    if "error" in gen:
+        print(f"  generic sparse solve: {gen['error']}")
     cc = results["compile_paper_crane"]
     print("gltrack compile specs/paper-crane.yaml:",
           f"{cc['median_s'] * 1e3:.0f} ms whole process (median of 3)" if "median_s" in cc else cc)
