@@ -1,7 +1,19 @@
 """The command line: the only place that knows flags, exit codes and the one-line message.
 
-``app`` is the typer application, :func:`main` runs it and maps errors to exit codes."""
+:func:`main` runs a command line and returns its exit status (a plain ``compile`` is parsed
+without building the typer application, :mod:`gltrack.cli.entry`); ``app`` is the typer
+application (:mod:`gltrack.cli.app`), loaded on first use."""
 
-from .app import app, main, run
+from typing import Any
+
+from .entry import main, run
 
 __all__ = ["app", "main", "run"]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "app":
+        from .app import app
+
+        return app
+    raise AttributeError(f"module 'gltrack.cli' has no attribute {name!r}")

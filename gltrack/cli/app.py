@@ -16,8 +16,8 @@ import typer
 
 from .._version import __version__
 from ..constants import COMMAND_LINE, SOLVERS
-from ..errors import ExitStatus, GltrackError, OptionError, SpecError
-from .console import error_line
+from ..errors import ExitStatus, GltrackError, SpecError
+from .console import describe_error, error_line
 from .verify_cmds import register as register_verify
 from .verify_cmds import verify_after_compile
 
@@ -47,14 +47,6 @@ def _root(
     _state["traceback"] = traceback
 
 
-def describe_error(exc: GltrackError) -> str:
-    """The message of a library error as the command line shows it: an argument error
-    names its flag."""
-    if isinstance(exc, OptionError):
-        return f"{COMMAND_LINE}: --{exc.option.replace('_', '-')}: {exc.message}"
-    return str(exc)
-
-
 @app.command("compile")
 def compile_cmd(
     specs: Annotated[list[Path], typer.Argument(help="Spec files (YAML).", show_default=False)],
@@ -76,19 +68,10 @@ def compile_cmd(
     input or output folder; 3: the numerical solve failed.  With several specs the exit
     status is the worst of them.
     """
-    from ..spec.build import resolve_memory_budget  # the library, only when a command runs
-    from .batch import default_jobs, run_batch
+    from .batch import compile_specs  # the library, only when a command runs
 
-    if solver is not None and solver not in SOLVERS:
-        raise SpecError(f"--solver must be {' or '.join(repr(s) for s in SOLVERS)}, got {solver!r}", file=COMMAND_LINE)
-    if jobs < 0:
-        raise SpecError(f"--jobs must be >= 0, got {jobs}", file=COMMAND_LINE)
-    budget = resolve_memory_budget(memory_budget)  # a bad value is exit 2 before any spec is read
-    if _state["traceback"]:
-        jobs = 1  # errors are raised in this process, with their traceback
-    outcomes, worst = run_batch(specs, out, solver, keep_going=keep_going, jobs=jobs or default_jobs(),
-                                quiet=quiet, raise_errors=_state["traceback"], echo=error_line,
-                                memory_budget=budget)
+    outcomes, worst = compile_specs(specs, out, solver, keep_going=keep_going, quiet=quiet, jobs=jobs,
+                                    memory_budget=memory_budget, traceback=_state["traceback"])
     if verify:
         for o in outcomes:
             if o.data is not None:

@@ -25,10 +25,12 @@ from pathlib import Path
 from typing import Callable
 
 from ..compile.batch import Outcome, compile_one
-from ..errors import ExitStatus
+from ..constants import COMMAND_LINE, SOLVERS
+from ..errors import ExitStatus, SpecError
+from ..spec.build import resolve_memory_budget
 from .console import StageLine, error_line
 
-__all__ = ["run_batch", "default_jobs", "PROGRESS_MIN_SPECS"]
+__all__ = ["run_batch", "compile_specs", "default_jobs", "PROGRESS_MIN_SPECS"]
 
 #: show the progress bar from this many specs on (and only on a terminal)
 PROGRESS_MIN_SPECS = 4
@@ -122,6 +124,21 @@ def run_batch(specs: list[Path], out: Path, solver: str | None, *, keep_going: b
     outcomes = [done[i] for i in sorted(done)]
     worst = max((o.status for o in outcomes), default=int(ExitStatus.OK))
     return outcomes, worst
+
+
+def compile_specs(specs: list[Path], out: Path, solver: str | None, *, keep_going: bool, quiet: bool, jobs: int,
+                  memory_budget: str | None, traceback: bool) -> tuple[list[Outcome], int]:
+    """``gltrack compile``'s work after its arguments are parsed: check the options, run the
+    batch (one-line messages on stderr).  Returns the outcomes and the worst exit status."""
+    if solver is not None and solver not in SOLVERS:
+        raise SpecError(f"--solver must be {' or '.join(repr(s) for s in SOLVERS)}, got {solver!r}", file=COMMAND_LINE)
+    if jobs < 0:
+        raise SpecError(f"--jobs must be >= 0, got {jobs}", file=COMMAND_LINE)
+    budget = resolve_memory_budget(memory_budget)  # a bad value is exit 2 before any spec is read
+    if traceback:
+        jobs = 1  # errors are raised in this process, with their traceback
+    return run_batch(specs, out, solver, keep_going=keep_going, jobs=jobs or default_jobs(), quiet=quiet,
+                     raise_errors=traceback, echo=error_line, memory_budget=budget)
 
 
 def default_jobs() -> int:

@@ -7,7 +7,7 @@ import sys
 import threading
 import time
 
-__all__ = ["error_line", "warning_line", "StageLine", "PROGRESS_AFTER_S"]
+__all__ = ["error_line", "warning_line", "describe_error", "StageLine", "PROGRESS_AFTER_S"]
 
 #: a compile shows its stage on a terminal once it has run this long (seconds;
 #: ``GLTRACK_PROGRESS_AFTER`` overrides it, for tests)
@@ -17,6 +17,17 @@ PROGRESS_AFTER_S = 2.0
 def _one_line(msg: object) -> str:
     # always one line: a message quoting input (or a library's text) may hold line breaks
     return " ".join(str(msg).splitlines())
+
+
+def describe_error(exc) -> str:
+    """The message of a library error as the command line shows it: an argument error
+    (:class:`gltrack.errors.OptionError`) names its flag."""
+    from ..constants import COMMAND_LINE
+    from ..errors import OptionError
+
+    if isinstance(exc, OptionError):
+        return f"{COMMAND_LINE}: --{exc.option.replace('_', '-')}: {exc.message}"
+    return str(exc)
 
 
 def error_line(msg: object, write: bool = True) -> str:

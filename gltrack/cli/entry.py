@@ -1,0 +1,109 @@
+"""The entry point: ``gltrack compile`` of plain arguments without the typer application.
+
+Building the typer application costs about as much as the rest of a short compile (typer
+and its pydantic adapters, the option types of every command), so :func:`main` parses the
+common form of ``compile`` itself: ``[--traceback] compile SPEC... [--out DIR] [--solver S]
+[--jobs N] [--memory-budget M] [--keep-going] [--quiet]`` (the long options also as
+``--opt=value``).  Anything else (help, another command, ``--verify``, an unknown or
+malformed option) goes to :mod:`gltrack.cli.app`, which gives the usage errors; both paths
+run the same :func:`gltrack.cli.batch.compile_specs`, and a test checks that the options
+here are those the typer command declares.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from ..errors import ExitStatus, GltrackError
+from .console import describe_error, error_line
+
+__all__ = ["main", "run", "parse_compile", "VALUE_OPTIONS", "FLAG_OPTIONS"]
+
+#: ``compile`` options that take a value -> keyword
+VALUE_OPTIONS = {"--out": "out", "-o": "out", "--solver": "solver", "--jobs": "jobs", "-j": "jobs",
+                 "--memory-budget": "memory_budget"}
+#: ``compile`` switches -> keyword
+FLAG_OPTIONS = {"--quiet": "quiet", "-q": "quiet", "--keep-going": "keep_going", "-k": "keep_going"}
+
+
+def parse_compile(argv: list[str]) -> dict | None:
+    """The arguments of a plain ``compile`` command line, or None (typer then parses it)."""
+    args = list(argv)
+    traceback = bool(args) and args[0] == "--traceback"
+    if traceback:
+        args = args[1:]
+    if not args or args[0] != "compile":
+        return None
+    opts: dict = {"specs": [], "out": "out", "solver": None, "jobs": "1", "memory_budget": None,
+                  "quiet": False, "keep_going": False, "traceback": traceback}
+    i = 1
+    while i < len(args):
+        a = args[i]
+        if a in FLAG_OPTIONS:
+            opts[FLAG_OPTIONS[a]] = True
+        elif a in VALUE_OPTIONS:
+            if i + 1 >= len(args):
+                return None
+            opts[VALUE_OPTIONS[a]] = args[i + 1]
+            i += 1
+        elif a.startswith("--") and a.split("=", 1)[0] in VALUE_OPTIONS and "=" in a:
+            key, val = a.split("=", 1)
+            opts[VALUE_OPTIONS[key]] = val
+        elif a.startswith("-"):
+            return None
+        else:
+            opts["specs"].append(a)
+        i += 1
+    if not opts["specs"]:
+        return None
+    try:
+        opts["jobs"] = int(opts["jobs"])
+    except ValueError:
+        return None
+    return opts
+
+
+def _compile(opts: dict) -> int:
+    from .batch import compile_specs
+
+    outcomes, worst = compile_specs([Path(s) for s in opts["specs"]], Path(opts["out"]), opts["solver"],
+                                    keep_going=opts["keep_going"], quiet=opts["quiet"], jobs=opts["jobs"],
+                                    memory_budget=opts["memory_budget"], traceback=opts["traceback"])
+    if not opts["quiet"]:
+        from .app import _summary  # the table (rich), only when it is printed
+
+        _summary([o.row for o in outcomes])
+    return int(worst)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    opts = parse_compile(args)
+    if opts is None:
+        from .app import main as app_main
+
+        return app_main(args)
+    # pydantic's plugin scan (entry points of every installed package) is not needed here
+    os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "1")
+    try:
+        return _compile(opts)
+    except GltrackError as exc:
+        if opts["traceback"]:
+            raise
+        error_line(describe_error(exc))
+        return int(exc.exit_status)
+    except KeyboardInterrupt:
+        error_line("interrupted")
+        return 130
+    except Exception as exc:  # noqa: BLE001 - one line, as the typer path does
+        if opts["traceback"]:
+            raise
+        error_line(f"internal error: {type(exc).__name__}: {exc} (run with --traceback for details)")
+        return int(ExitStatus.SOLVE_FAILED)
+
+
+def run() -> None:
+    sys.exit(main())
