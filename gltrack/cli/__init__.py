@@ -6,14 +6,12 @@ application (:mod:`gltrack.cli.app`), loaded on first use."""
 
 from typing import Any
 
-from .entry import main, run
+from .entry import app_module, main, run
 
 __all__ = ["app", "main", "run"]
 
 
 def __getattr__(name: str) -> Any:
     if name == "app":
-        from .app import app
-
-        return app
+        return app_module().app
     raise AttributeError(f"module 'gltrack.cli' has no attribute {name!r}")

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import os
 import sys
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Callable
 
@@ -98,6 +97,8 @@ def run_batch(specs: list[Path], out: Path, solver: str | None, *, keep_going: b
                 if _stops(o) and not keep_going:
                     break
         else:
+            from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait  # only for --jobs
+
             with ProcessPoolExecutor(max_workers=jobs) as pool:
                 futs = {pool.submit(compile_one, path, out, solver, False, memory_budget): i for i, path in enumerate(specs)}
                 pending = set(futs)

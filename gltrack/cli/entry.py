@@ -19,7 +19,7 @@ from pathlib import Path
 from ..errors import ExitStatus, GltrackError
 from .console import describe_error, error_line
 
-__all__ = ["main", "run", "parse_compile", "VALUE_OPTIONS", "FLAG_OPTIONS"]
+__all__ = ["main", "run", "app_module", "parse_compile", "VALUE_OPTIONS", "FLAG_OPTIONS"]
 
 #: ``compile`` options that take a value -> keyword
 VALUE_OPTIONS = {"--out": "out", "-o": "out", "--solver": "solver", "--jobs": "jobs", "-j": "jobs",
@@ -72,10 +72,18 @@ def _compile(opts: dict) -> int:
                                     keep_going=opts["keep_going"], quiet=opts["quiet"], jobs=opts["jobs"],
                                     memory_budget=opts["memory_budget"], traceback=opts["traceback"])
     if not opts["quiet"]:
-        from .app import _summary  # the table (rich), only when it is printed
-
-        _summary([o.row for o in outcomes])
+        app_module()._summary([o.row for o in outcomes])  # the table (rich), only when it is printed
     return int(worst)
+
+
+def app_module():
+    """:mod:`gltrack.cli.app`, imported on first use; ``gltrack.cli.app`` (the package
+    attribute) stays the typer application, as it was when the package imported it eagerly."""
+    import importlib
+
+    mod = importlib.import_module(".app", __package__)
+    sys.modules[__package__].app = mod.app
+    return mod
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -83,9 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else list(argv)
     opts = parse_compile(args)
     if opts is None:
-        from .app import main as app_main
-
-        return app_main(args)
+        return app_module().main(args)
     # pydantic's plugin scan (entry points of every installed package) is not needed here
     os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "1")
     try:
