@@ -52,8 +52,9 @@ from .problem import TrackingProblem
 __all__ = ["solve_banded", "solve_banded_system", "BandedSystem", "banded_system", "STORE_BUDGET",
            "CHUNK_SAMPLES"]
 
-#: bytes of upper factors kept for the back substitution before chunks are recomputed
-STORE_BUDGET = int(float(os.environ.get(BANDED_STORE_ENV, "1024")) * 2**20)
+#: bytes of upper factors kept for the back substitution before chunks are recomputed (896 MiB:
+#: a compile of n = 1e6 samples stays under 1.5 GB in all)
+STORE_BUDGET = int(float(os.environ.get(BANDED_STORE_ENV, "896")) * 2**20)
 #: the factors of solves up to this size stay allocated per thread for the next solve
 POOL_BYTES = int(float(os.environ.get("GLTRACK_BANDED_POOL_MB", "256")) * 2**20)
 #: rows per block of the residual product (bounds its temporary to about 4 MB)
@@ -341,7 +342,7 @@ def _workspace(name: str, rows: int, cols: int) -> np.ndarray:
 
 
 def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pend_rhs,
-                  last: bool, slot: str, f: np.ndarray):
+                  last: bool, slot: str, f: np.ndarray, y_known: np.ndarray | None = None):
     """Eliminate the unknowns ``a .. b-1`` (all unknowns to the end when ``last``).
 
     ``pend`` (``bw x 2bw``) and ``pend_rhs`` are the rows left by the previous chunk (entry
@@ -349,7 +350,9 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
     Returns ``(lu, coupling, y, next_pend, next_rhs, min_pivot)``: ``lu[:kl + ku + 1, :c]``
     is the chunk's upper factor in band storage (``lu`` lives in the work array ``slot``),
     ``coupling`` its block on the next ``2 bw`` unknowns, ``y`` the transformed
-    right-hand side of its rows.
+    right-hand side of its rows.  With ``y_known`` (the ``y`` of the first factorisation of
+    this chunk: a refactorisation for the back substitution) the right-hand side and the
+    left-over rows are not computed again (``next_pend``, ``next_rhs`` are None).
     """
     N, bw = sysm.n * sysm.w, sysm.bw
     npend = 0 if pend is None else pend.shape[0]
@@ -359,9 +362,7 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
     c = ncol if last else b - a
     kd = kl + ku
     ab = sysm.band(a, npend, m, ncol, kl, ku, _workspace(slot, 2 * kl + ku + 1, ncol))
-    rhs = f[a:row_hi].copy()
     if npend:
-        rhs[:npend] = pend_rhs
         ip, jp = np.nonzero(pend)  # row i, unknown a + j
         ab[kd + ip - jp, jp] = pend[ip, jp]
     lu, ipiv, info = lapack.dgbtrf(ab, kl, ku, m=m, n=ncol, overwrite_ab=1)
@@ -372,6 +373,11 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
             "the discretised tracking problem is singular (zero pivot): the tracked outputs "
             "cannot be moved by the inputs, or the weights leave the input undetermined")
     min_piv = float(np.abs(lu[kd, :c]).min())
+    if y_known is not None:
+        return lu, _coupling(lu, kd, c, ncol), y_known, None, None, min_piv
+    rhs = f[a:row_hi].copy()
+    if npend:
+        rhs[:npend] = pend_rhs
     # forward substitution of the right-hand side, L^-1 P rhs: dgbtrs with U = I
     L = _workspace("L%d" % kl, 2 * kl + 1, m)
     if L[kl, 0] != 1.0 or L[kl, m - 1] != 1.0:  # (a fresh work array: U = I)
@@ -382,14 +388,8 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
     y = y[:, 0]
     if last:
         return lu, None, y, None, None, min_piv
-    # the chunk's last U rows couple to the next 2 bw unknowns
+    coup = _coupling(lu, kd, c, ncol)
     nc = ncol - c
-    rows_c = np.arange(max(0, c - kd), c)
-    cols_c = np.arange(c, ncol)
-    d = kd + rows_c[:, None] - cols_c[None, :]
-    okc = d >= 0
-    coup = np.zeros((len(rows_c), nc))
-    coup[okc] = lu[d[okc], np.broadcast_to(cols_c, d.shape)[okc]]
     # The rows c..m-1 are left over: dgbtrf went on eliminating columns c..m-1 among them,
     # which only replaced them by an equivalent set (unit lower triangular combinations,
     # rhs alike).  They are U22 (row i: unknowns b+i .. b+2bw-1) with rhs y[c:m].
@@ -408,6 +408,17 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
     iu = np.triu_indices(nb, 1, bw)
     P2[iu[0], bw + iu[1]] = 0.0
     return lu, coup, y[:c], P2, Q.T @ y[c:m], min_piv
+
+
+def _coupling(lu: np.ndarray, kd: int, c: int, ncol: int) -> np.ndarray:
+    """The block of the chunk's last U rows on the next ``ncol - c`` unknowns."""
+    rows_c = np.arange(max(0, c - kd), c)
+    cols_c = np.arange(c, ncol)
+    d = kd + rows_c[:, None] - cols_c[None, :]
+    okc = d >= 0
+    coup = np.zeros((len(rows_c), ncol - c))
+    coup[okc] = lu[d[okc], np.broadcast_to(cols_c, d.shape)[okc]]
+    return coup
 
 
 def _plan(n: int, w: int, bw: int, S: int):
@@ -485,6 +496,7 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndar
     first_kept = 0  # chunks before this one were dropped (or never kept)
     keep_from = None  # chunks before this one are not kept (set at the first interior chunk)
     checkpoints: dict[int, tuple] = {}
+    known_y: dict[int, np.ndarray] = {}  # y of the chunks whose factors are not kept
     pend = pend_rhs = None
     min_piv = np.inf
     for i, (a, b, kl, ku) in enumerate(plan):
@@ -517,8 +529,11 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndar
                 # the factors to come are as wide as this interior one: keep the last that fit
                 keep_from = _keep_from(plan, kt + 1, budget)
                 for j in [j for j in stored if j < keep_from]:  # chunk 0: refactored instead
-                    kept_bytes -= stored.pop(j)[0].nbytes
+                    old = stored.pop(j)
+                    kept_bytes -= old[0].nbytes
+                    known_y[j] = old[2]
             if size > budget or (keep_from is not None and i < keep_from):
+                known_y[i] = yv  # refactored for the back substitution: its y is known
                 continue
             Us = _store(i, kt + 1, c, pooled)
             Us[:] = band[top:]
@@ -529,6 +544,7 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndar
                     first_kept += 1
                 old = stored.pop(first_kept)
                 kept_bytes -= old[0].nbytes
+                known_y[first_kept] = old[2]
     recomputed = 0
     for i in range(nchunks - 2, -1, -1):
         a, b, kl, ku = plan[i]
@@ -536,7 +552,8 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndar
             lu, coup, yv, kt = stored.pop(i)
         else:
             pin, pin_rhs = checkpoints.pop(i)
-            lu, coup, yv, *_ = _factor_chunk(sysm, a, b, kl, ku, pin, pin_rhs, False, "ab0", f)
+            lu, coup, yv, *_ = _factor_chunk(sysm, a, b, kl, ku, pin, pin_rhs, False, "ab0", f,
+                                             y_known=known_y.pop(i, None))
             kt = kl + ku
             recomputed += 1
         c = b - a
