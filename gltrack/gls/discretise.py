@@ -157,25 +157,30 @@ def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix] | None
     bs = np.concatenate([np.broadcast_to(N @ vj, (hi - lo, N.shape[0])) for _, vj, _, lo, hi in kinks])
     sigs = _ramp_response_batch(M, bs, taus)
     offs = np.cumsum([0] + [hi - lo for *_, lo, hi in kinks])
+    lx, ll, lu0 = lay.x, lay.lam, lay.u(0)
     for (tj, vj, rows, lo, hi), o in zip(kinks, offs):
         tau = taus[o:o + hi - lo]
         sig = sigs[o:o + hi - lo]  # (len, s)
         dsig = sig @ M.T + np.outer(np.maximum(tau, 0.0), N @ vj)
         su = [sig[:, lay.u(k)] for k in range(2 * m)] + [dsig[:, lay.u(2 * m - 1)]]
-        for k in rows:
-            i = k - lo
-            cols = slice(starts[k] - lo, starts[k] - lo + ls)
-            pos = k - starts[k]
+        # the rows of one kink at once, grouped by their position in the window (centred but
+        # near the ends of the path): np.matmul of a stack of windows laid out as the rows of
+        # ``sig`` gives each row the bits of its own stencil product
+        pos_all = rows - starts[rows]
+        for pos in np.unique(pos_all):
+            kk = rows[pos_all == pos]
+            ii = kk - lo
+            wins = sig[(starts[kk] - lo)[:, None] + np.arange(ls)[None, :]]  # (r, ls, s)
             d1 = tables[1][pos]
-            out[k, :p] += d1 @ sig[cols, lay.x] - dsig[i, lay.x]
-            out[k, p:2 * p] += d1 @ sig[cols, lay.lam] - dsig[i, lay.lam]
-            acc = np.zeros(q)
+            out[kk, :p] += np.matmul(d1, wins[:, :, lx]) - dsig[ii, lx]
+            out[kk, p:2 * p] += np.matmul(d1, wins[:, :, ll]) - dsig[ii, ll]
+            acc = np.zeros((len(kk), q))
             for order, c in enumerate(coeffs):
                 if c == 0.0:
                     continue
-                val = tables[order][pos] @ su[0][cols] if order else su[0][i]
-                acc += c * (val - su[order][i])
-            out[k, 2 * p:] += acc
+                val = np.matmul(tables[order][pos], wins[:, :, lu0]) if order else su[0][ii]
+                acc += c * (val - su[order][ii])
+            out[kk, 2 * p:] += acc
     return out
 
 
