@@ -55,6 +55,21 @@ def _scalar(node: yaml.ScalarNode) -> Any:
     return value
 
 
+#: libyaml's composer where PyYAML has it (the same nodes and marks, ~10x faster on the long
+#: waypoint lists of long programs); the pure-Python one for text it would reject anyway and
+#: whenever libyaml finds an error, so every message is PyYAML's
+_FAST_LOADER = getattr(yaml, "CSafeLoader", None)
+
+
+def _compose(text: str) -> list:
+    if _FAST_LOADER is not None and not yaml.reader.Reader.NON_PRINTABLE.search(text):
+        try:
+            return list(yaml.compose_all(text, Loader=_FAST_LOADER))
+        except (yaml.YAMLError, RecursionError):
+            pass
+    return list(yaml.compose_all(text, Loader=yaml.SafeLoader))
+
+
 def load_yaml(text: str | bytes) -> tuple[Any, dict[tuple, int]]:
     """Parse one YAML document; return ``(data, lines)`` where ``lines`` maps key paths
     (tuples of keys and list indices) to 1-based line numbers."""
@@ -68,7 +83,7 @@ def load_yaml(text: str | bytes) -> tuple[Any, dict[tuple, int]]:
     if len(text) > MAX_BYTES:
         raise YamlError(f"file is larger than {MAX_BYTES // (1024 * 1024)} MiB")
     try:
-        nodes = list(yaml.compose_all(text, Loader=yaml.SafeLoader))
+        nodes = _compose(text)
     except yaml.MarkedYAMLError as exc:
         line = exc.problem_mark.line + 1 if exc.problem_mark else None
         raise YamlError(f"invalid YAML: {exc.problem or exc.context}", line) from None
