@@ -4,7 +4,11 @@
 picklable :class:`Outcome`; ``run_batch`` runs it in-process (``jobs == 1``) or in a
 ``ProcessPoolExecutor`` (``jobs > 1``), prints each spec's messages on stderr in input order
 as soon as everything before it has finished, and shows a rich progress bar on stderr when
-that is a terminal and the batch is long (never in ``--quiet`` or non-terminal use).
+that is a terminal and the batch is long (never in ``--quiet`` or non-terminal use); in
+process, a compile that runs longer than two seconds shows its stage on stderr (in the
+bar's description when there is one), on a terminal only and never with ``--quiet``.
+Workers use one BLAS thread each (:data:`gltrack.constants.BLAS_THREADS`), so ``--jobs N``
+runs N threads of BLAS in all.
 
 Without ``keep_going`` the batch stops at the first spec that cannot be compiled (a bad
 spec, a failed solve): specs not yet started are not compiled; with ``--jobs`` the ones
@@ -16,15 +20,16 @@ from __future__ import annotations
 
 import os
 import sys
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Callable
 
 from ..compile.batch import Outcome, compile_one
-from ..errors import ExitStatus
-from .console import error_line, warning_line
+from ..constants import COMMAND_LINE, SOLVERS
+from ..errors import ExitStatus, SpecError
+from ..spec.build import resolve_memory_budget
+from .console import StageLine, error_line, warning_line
 
-__all__ = ["run_batch", "default_jobs", "PROGRESS_MIN_SPECS"]
+__all__ = ["run_batch", "compile_specs", "default_jobs", "PROGRESS_MIN_SPECS"]
 
 #: show the progress bar from this many specs on (and only on a terminal)
 PROGRESS_MIN_SPECS = 4
@@ -79,7 +84,16 @@ def run_batch(specs: list[Path], out: Path, solver: str | None, *, keep_going: b
     try:
         if jobs == 1:
             for i, path in enumerate(specs):
-                o = compile_one(path, out, solver, raise_errors, memory_budget)
+                if progress is None and not quiet and sys.stderr.isatty():
+                    # a long compile shows its stage (solve, error estimate, writing) on stderr
+                    with StageLine(str(path)) as line:
+                        o = compile_one(path, out, solver, raise_errors, memory_budget, line.stage)
+                elif progress is not None:
+                    def stage(name: str, path=path) -> None:
+                        progress.update(task, description=f"{path}: {name}")
+                    o = compile_one(path, out, solver, raise_errors, memory_budget, stage)
+                else:
+                    o = compile_one(path, out, solver, raise_errors, memory_budget)
                 done[i] = o
                 if task is not None:
                     progress.update(task, advance=1, description=str(path))
@@ -87,6 +101,8 @@ def run_batch(specs: list[Path], out: Path, solver: str | None, *, keep_going: b
                 if _stops(o) and not keep_going:
                     break
         else:
+            from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait  # only for --jobs
+
             with ProcessPoolExecutor(max_workers=jobs) as pool:
                 futs = {pool.submit(compile_one, path, out, solver, False, memory_budget): i for i, path in enumerate(specs)}
                 pending = set(futs)
@@ -113,6 +129,21 @@ def run_batch(specs: list[Path], out: Path, solver: str | None, *, keep_going: b
     outcomes = [done[i] for i in sorted(done)]
     worst = max((o.status for o in outcomes), default=int(ExitStatus.OK))
     return outcomes, worst
+
+
+def compile_specs(specs: list[Path], out: Path, solver: str | None, *, keep_going: bool, quiet: bool, jobs: int,
+                  memory_budget: str | None, traceback: bool) -> tuple[list[Outcome], int]:
+    """``gltrack compile``'s work after its arguments are parsed: check the options, run the
+    batch (one-line messages on stderr).  Returns the outcomes and the worst exit status."""
+    if solver is not None and solver not in SOLVERS:
+        raise SpecError(f"--solver must be {' or '.join(repr(s) for s in SOLVERS)}, got {solver!r}", file=COMMAND_LINE)
+    if jobs < 0:
+        raise SpecError(f"--jobs must be >= 0, got {jobs}", file=COMMAND_LINE)
+    budget = resolve_memory_budget(memory_budget)  # a bad value is exit 2 before any spec is read
+    if traceback:
+        jobs = 1  # errors are raised in this process, with their traceback
+    return run_batch(specs, out, solver, keep_going=keep_going, jobs=jobs or default_jobs(), quiet=quiet,
+                     raise_errors=traceback, echo=error_line, memory_budget=budget)
 
 
 def default_jobs() -> int:

@@ -27,8 +27,9 @@ chunk without widening it.  Only the chunk's upper factor (``kl + ku + 1`` value
 and its transformed right-hand side are kept for the back substitution.  The first and
 last chunks are factored with the wider band their corner rows need.
 
-Memory.  The upper factor costs ``(2 bw + 1)`` doubles per unknown; where that exceeds
-``STORE_BUDGET`` bytes, only the last chunks keep it and the others are factored again from
+Memory.  The upper factor costs up to ``(2 bw + 1)`` doubles per unknown (stored without its
+superdiagonals that pivoting left zero, about ``4 bw / 3 + 1``); where the factors exceed
+``STORE_BUDGET`` bytes, only the last chunks keep them and the others are factored again from
 a checkpoint (their ``bw`` left-over rows) during the back substitution, so memory stays
 bounded while time is at most about twice the factorisation.  Time and memory are linear
 in ``n``.
@@ -51,10 +52,13 @@ from .problem import TrackingProblem
 __all__ = ["solve_banded", "solve_banded_system", "BandedSystem", "banded_system", "STORE_BUDGET",
            "CHUNK_SAMPLES"]
 
-#: bytes of upper factors kept for the back substitution before chunks are recomputed
-STORE_BUDGET = int(float(os.environ.get(BANDED_STORE_ENV, "1024")) * 2**20)
+#: bytes of upper factors kept for the back substitution before chunks are recomputed (896 MiB:
+#: a compile of n = 1e6 samples stays under 1.5 GB in all)
+STORE_BUDGET = int(float(os.environ.get(BANDED_STORE_ENV, "896")) * 2**20)
 #: the factors of solves up to this size stay allocated per thread for the next solve
 POOL_BYTES = int(float(os.environ.get("GLTRACK_BANDED_POOL_MB", "256")) * 2**20)
+#: rows per block of the residual product (bounds its temporary to about 4 MB)
+MATVEC_ROWS = 8192
 #: samples per chunk (the last chunk takes the remainder)
 CHUNK_SAMPLES = 512
 #: iterative refinement where the componentwise backward error exceeds this
@@ -143,7 +147,10 @@ class BandedSystem:
         if absolute:
             y = np.abs(y)
         win = np.lib.stride_tricks.sliding_window_view(y, S * w)[::w]
-        out[half:n - half] = win @ (np.abs(self.window) if absolute else self.window).T
+        wm = np.abs(self.window) if absolute else self.window
+        # in blocks of rows: the product copies its strided operand (S w values per row)
+        for lo in range(0, len(win), MATVEC_ROWS):
+            out[half + lo:half + min(lo + MATVEC_ROWS, len(win))] = win[lo:lo + MATVEC_ROWS] @ wm.T
         for k, blk in self.special.items():
             P = np.arange(k * w, (k + 1) * w)
             cols = P[:, None] + np.arange(-2 * self.bw, 2 * self.bw + 1)[None, :]
@@ -259,9 +266,10 @@ def _row_blocks(problem: TrackingProblem):
     return blocks, is_bc, rhs_fix, (x0, u0, xf, uf)
 
 
-def banded_system(problem: TrackingProblem) -> BandedSystem:
+def banded_system(problem: TrackingProblem, kinks: np.ndarray | None = None) -> BandedSystem:
     """The scaled square system in band form (same rows, weights and scaling as
-    :func:`gltrack.gls.sparse.assemble` and :func:`gltrack.gls.sparse.solve_sparse`)."""
+    :func:`gltrack.gls.sparse.assemble` and :func:`gltrack.gls.sparse.solve_sparse`);
+    ``kinks``: :func:`~gltrack.gls.discretise.kink_corrections` of ``problem`` if known."""
     model, ref = problem.model, problem.reference
     p, q = model.p, model.q
     n, S = ref.n, problem.support
@@ -310,7 +318,7 @@ def banded_system(problem: TrackingProblem) -> BandedSystem:
     special = {}
     f = np.zeros((n, w))
     f[:, p:2 * p] = ref.xi @ model.C
-    f += kink_corrections(problem, None, input_equation_coeffs(problem.mus))
+    f += kink_corrections(problem, None, input_equation_coeffs(problem.mus)) if kinks is None else kinks
     for (k, r), v in rhs_fix.items():
         f[k, r] = v
     f *= rw_int[None, :]
@@ -338,7 +346,7 @@ def _workspace(name: str, rows: int, cols: int) -> np.ndarray:
 
 
 def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pend_rhs,
-                  last: bool, slot: str, f: np.ndarray):
+                  last: bool, slot: str, f: np.ndarray, y_known: np.ndarray | None = None):
     """Eliminate the unknowns ``a .. b-1`` (all unknowns to the end when ``last``).
 
     ``pend`` (``bw x 2bw``) and ``pend_rhs`` are the rows left by the previous chunk (entry
@@ -346,7 +354,9 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
     Returns ``(lu, coupling, y, next_pend, next_rhs, min_pivot)``: ``lu[:kl + ku + 1, :c]``
     is the chunk's upper factor in band storage (``lu`` lives in the work array ``slot``),
     ``coupling`` its block on the next ``2 bw`` unknowns, ``y`` the transformed
-    right-hand side of its rows.
+    right-hand side of its rows.  With ``y_known`` (the ``y`` of the first factorisation of
+    this chunk: a refactorisation for the back substitution) the right-hand side and the
+    left-over rows are not computed again (``next_pend``, ``next_rhs`` are None).
     """
     N, bw = sysm.n * sysm.w, sysm.bw
     npend = 0 if pend is None else pend.shape[0]
@@ -356,9 +366,7 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
     c = ncol if last else b - a
     kd = kl + ku
     ab = sysm.band(a, npend, m, ncol, kl, ku, _workspace(slot, 2 * kl + ku + 1, ncol))
-    rhs = f[a:row_hi].copy()
     if npend:
-        rhs[:npend] = pend_rhs
         ip, jp = np.nonzero(pend)  # row i, unknown a + j
         ab[kd + ip - jp, jp] = pend[ip, jp]
     lu, ipiv, info = lapack.dgbtrf(ab, kl, ku, m=m, n=ncol, overwrite_ab=1)
@@ -369,6 +377,11 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
             "the discretised tracking problem is singular (zero pivot): the tracked outputs "
             "cannot be moved by the inputs, or the weights leave the input undetermined")
     min_piv = float(np.abs(lu[kd, :c]).min())
+    if y_known is not None:
+        return lu, _coupling(lu, kd, c, ncol), y_known, None, None, min_piv
+    rhs = f[a:row_hi].copy()
+    if npend:
+        rhs[:npend] = pend_rhs
     # forward substitution of the right-hand side, L^-1 P rhs: dgbtrs with U = I
     L = _workspace("L%d" % kl, 2 * kl + 1, m)
     if L[kl, 0] != 1.0 or L[kl, m - 1] != 1.0:  # (a fresh work array: U = I)
@@ -379,14 +392,8 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
     y = y[:, 0]
     if last:
         return lu, None, y, None, None, min_piv
-    # the chunk's last U rows couple to the next 2 bw unknowns
+    coup = _coupling(lu, kd, c, ncol)
     nc = ncol - c
-    rows_c = np.arange(max(0, c - kd), c)
-    cols_c = np.arange(c, ncol)
-    d = kd + rows_c[:, None] - cols_c[None, :]
-    okc = d >= 0
-    coup = np.zeros((len(rows_c), nc))
-    coup[okc] = lu[d[okc], np.broadcast_to(cols_c, d.shape)[okc]]
     # The rows c..m-1 are left over: dgbtrf went on eliminating columns c..m-1 among them,
     # which only replaced them by an equivalent set (unit lower triangular combinations,
     # rhs alike).  They are U22 (row i: unknowns b+i .. b+2bw-1) with rhs y[c:m].
@@ -405,6 +412,17 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
     iu = np.triu_indices(nb, 1, bw)
     P2[iu[0], bw + iu[1]] = 0.0
     return lu, coup, y[:c], P2, Q.T @ y[c:m], min_piv
+
+
+def _coupling(lu: np.ndarray, kd: int, c: int, ncol: int) -> np.ndarray:
+    """The block of the chunk's last U rows on the next ``ncol - c`` unknowns."""
+    rows_c = np.arange(max(0, c - kd), c)
+    cols_c = np.arange(c, ncol)
+    d = kd + rows_c[:, None] - cols_c[None, :]
+    okc = d >= 0
+    coup = np.zeros((len(rows_c), ncol - c))
+    coup[okc] = lu[d[okc], np.broadcast_to(cols_c, d.shape)[okc]]
+    return coup
 
 
 def _plan(n: int, w: int, bw: int, S: int):
@@ -457,26 +475,37 @@ def release_workspace() -> None:
     _local.__dict__.pop("ws", None)
 
 
-def _pass(sysm: BandedSystem, plan, f: np.ndarray, keep_from: int) -> tuple[np.ndarray, float]:
-    """One factor-and-solve sweep for the right-hand side ``f``: returns ``(y, min_pivot)``."""
+def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndarray, float, int]:
+    """One factor-and-solve sweep for the right-hand side ``f``: returns ``(y, min_pivot,
+    recomputed)``.
+
+    The upper factors are kept for the back substitution up to ``budget`` bytes: each is
+    stored without its leading all-zero superdiagonals (partial pivoting fills about 40 of
+    the ``kl + ku`` the band allows), and when the budget is full the earliest kept factor
+    is dropped, so the factors kept are the last ones that fit; a dropped chunk is factored
+    again from its checkpoint (the rows the previous chunk left over) during the back
+    substitution."""
     N = sysm.n * sysm.w
     bw = sysm.bw
     nchunks = len(plan)
-    kept = sum((min(kl, bw) + ku + 1) * (b - a) * 8 for i, (a, b, kl, ku) in enumerate(plan)
-               if keep_from <= i < nchunks - 2)
-    pooled = kept <= POOL_BYTES
+    est = sum((min(kl, bw) + ku + 1) * (b - a) * 8 for i, (a, b, kl, ku) in enumerate(plan) if i < nchunks - 2)
+    pooled = est <= min(POOL_BYTES, budget)
     if not pooled:  # do not hold on to a large pool
         cache = _local.__dict__.get("ws", {})
         for k in [k for k in cache if k.startswith("U")]:
             del cache[k]
     y = np.empty(N)
     stored: dict[int, tuple] = {}
+    kept_bytes = 0
+    first_kept = 0  # chunks before this one were dropped (or never kept)
+    keep_from = None  # chunks before this one are not kept (set at the first interior chunk)
     checkpoints: dict[int, tuple] = {}
+    known_y: dict[int, np.ndarray] = {}  # y of the chunks whose factors are not kept
     pend = pend_rhs = None
     min_piv = np.inf
     for i, (a, b, kl, ku) in enumerate(plan):
         last = i == nchunks - 1
-        if i < keep_from:
+        if i < nchunks - 2:
             checkpoints[i] = (pend, pend_rhs)
         slot = "last" if last else "ab%d" % (i % 2)
         lu, coup, yv, pend, pend_rhs, mp = _factor_chunk(sysm, a, b, kl, ku, pend, pend_rhs,
@@ -492,30 +521,67 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, keep_from: int) -> tuple[np.n
             y[a:] = _usolve(lu, kl + ku, N - a, yv)
         elif i == nchunks - 2:
             stored[i] = (lu, coup, yv, kl + ku)  # still in its work array for the backward pass
-        elif i >= keep_from:
-            # U's rows reach at most bw + ku past the diagonal (kl may be padded)
+        else:
+            # U's rows reach at most bw + ku past the diagonal (kl may be padded); the
+            # farthest superdiagonals are zero in practice: keep from the first nonzero one
             kt = min(kl, bw) + ku
+            band = lu[kl + ku - kt:kl + ku + 1, :c]
+            top = int(np.argmax(band.any(axis=1)))
+            kt -= top
+            size = (kt + 1) * c * 8
+            if keep_from is None and i >= 1:
+                # the factors to come are as wide as this interior one: keep the last that fit
+                keep_from = _keep_from(plan, kt + 1, budget)
+                for j in [j for j in stored if j < keep_from]:  # chunk 0: refactored instead
+                    old = stored.pop(j)
+                    kept_bytes -= old[0].nbytes
+                    known_y[j] = old[2]
+            if size > budget or (keep_from is not None and i < keep_from):
+                known_y[i] = yv  # refactored for the back substitution: its y is known
+                continue
             Us = _store(i, kt + 1, c, pooled)
-            Us[:] = lu[kl + ku - kt:kl + ku + 1, :c]
+            Us[:] = band[top:]
             stored[i] = (Us, coup, yv, kt)
+            kept_bytes += size
+            while kept_bytes > budget:  # drop the earliest kept factors
+                while first_kept not in stored:
+                    first_kept += 1
+                old = stored.pop(first_kept)
+                kept_bytes -= old[0].nbytes
+                known_y[first_kept] = old[2]
+    recomputed = 0
     for i in range(nchunks - 2, -1, -1):
         a, b, kl, ku = plan[i]
         if i in stored:
             lu, coup, yv, kt = stored.pop(i)
         else:
             pin, pin_rhs = checkpoints.pop(i)
-            lu, coup, yv, *_ = _factor_chunk(sysm, a, b, kl, ku, pin, pin_rhs, False, "ab0", f)
+            lu, coup, yv, *_ = _factor_chunk(sysm, a, b, kl, ku, pin, pin_rhs, False, "ab0", f,
+                                             y_known=known_y.pop(i, None))
             kt = kl + ku
+            recomputed += 1
         c = b - a
         rhs = yv.copy()
         rhs[c - coup.shape[0]:] -= coup @ y[b:b + coup.shape[1]]
         y[a:b] = _usolve(lu, kt, c, rhs)
     if not np.all(np.isfinite(y)):
         raise SolveError("the banded solve produced non-finite values")
-    return y, min_piv
+    return y, min_piv, recomputed
 
 
-def solve_banded(problem: TrackingProblem) -> tuple[np.ndarray, dict[str, float]]:
+def _keep_from(plan, rows: int, budget: int) -> int:
+    """The first chunk whose factor is kept: the last chunks (not the final two, which keep
+    theirs in their work arrays) whose ``rows x columns`` factors fit ``budget`` bytes."""
+    keep, total = len(plan) - 2, 0
+    for j in range(len(plan) - 3, -1, -1):
+        total += rows * (plan[j][1] - plan[j][0]) * 8
+        if total > budget:
+            break
+        keep = j
+    return keep
+
+
+def solve_banded(problem: TrackingProblem, kinks: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, float]]:
     """Solve the GLS system with the chunked banded LU (see the module docstring).
 
     Returns ``z`` (time-major ``[x, lambda, u]`` per sample) and solver figures: the relative
@@ -524,7 +590,7 @@ def solve_banded(problem: TrackingProblem) -> tuple[np.ndarray, dict[str, float]
     ill-conditioned system: high derivative orders, long stencils) one step of iterative
     refinement is taken, at the cost of a second sweep.
     """
-    return solve_banded_system(banded_system(problem))
+    return solve_banded_system(banded_system(problem, kinks))
 
 
 def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float]]:
@@ -532,16 +598,6 @@ def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float
     n, w, bw = sysm.n, sysm.w, sysm.bw
     plan = _plan(n, w, bw, sysm.support)
     nchunks = len(plan)
-    # which chunks keep their upper factor for the back substitution: the last ones, up to
-    # STORE_BUDGET bytes; chunk nchunks-2 keeps it in its work array for free
-    keep_from = max(nchunks - 2, 0)
-    total = 0
-    for i in range(nchunks - 3, -1, -1):
-        a, b, kl, ku = plan[i]
-        total += (min(kl, bw) + ku + 2) * (b - a) * 8
-        if total > STORE_BUDGET:
-            break
-        keep_from = i
     fnorm = max(np.linalg.norm(sysm.f), 1e-300)
     knorm = sysm.norm_inf()
     af = np.abs(sysm.f)
@@ -553,14 +609,14 @@ def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float
         comp = np.abs(r) / np.maximum(sysm.matvec(y, absolute=True) + af, 1e-300)
         return r, float(np.linalg.norm(r) / fnorm), float(back), float(comp.max())
 
-    y, min_piv = _pass(sysm, plan, sysm.f, keep_from)
+    y, min_piv, recomputed = _pass(sysm, plan, sysm.f, STORE_BUDGET)
     res, res_rel, back, comp = figures(y)
     steps = 0
     # LU with partial pivoting is normwise backward stable; a componentwise backward error
     # above REFINE_ABOVE (signals of very different sizes in one row) is cured by iterative
     # refinement in working precision (Skeel 1980): at most two more sweeps
     while comp > REFINE_ABOVE and steps < 2:
-        dy, _ = _pass(sysm, plan, res, keep_from)
+        dy, _, _ = _pass(sysm, plan, res, STORE_BUDGET)
         r2, rr2, b2, c2 = figures(y + dy)
         if not c2 < comp:
             break
@@ -574,7 +630,7 @@ def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float
         "backward_error_componentwise": comp,
         "min_pivot": float(min_piv),
         "chunks": float(nchunks),
-        "recomputed_chunks": float(keep_from),
+        "recomputed_chunks": float(recomputed),
         "refinement_steps": float(steps),
     }
     z = (y.reshape(n, w) * sysm.col_scale[None, :]).ravel()

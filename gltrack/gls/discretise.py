@@ -22,15 +22,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..core.diffmat import differentiation_matrix, stencil_table
 from ..core.model import augmented_system, rest_state
 from ..core.reference import Reference
 from ..errors import IllPosedError
 from .problem import TrackingProblem
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 __all__ = ["stencil_tables", "chain_matrices", "input_equation_coeffs", "kink_corrections",
            "RestConditions", "rest_conditions", "refine_reference"]
@@ -51,6 +54,8 @@ def stencil_tables(support: int, dt: float, m: int) -> list:
 
 def chain_matrices(n: int, dt: float, support: int, m: int) -> list[sp.csr_matrix]:
     """``[I, D_1, ..., D_2m]``: local-polynomial derivative matrices of each order."""
+    import scipy.sparse as sp  # noqa: PLC0415 (the banded method never builds a matrix)
+
     if 2 * m >= support:
         raise IllPosedError(
             f"support {support} is too short for derivative order {2 * m} "
@@ -112,7 +117,7 @@ def rest_conditions(problem: TrackingProblem) -> RestConditions:
     xf, uf = rest_state(problem.model, ref.xi[-1])
     return RestConditions(x0, u0, xf, uf, ref.n, problem.m)
 
-def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix],
+def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix] | None,
                      coeffs: np.ndarray) -> np.ndarray:
     """Truncation error of the stencils at the kinks of the reference, shape ``(n, w)``.
 
@@ -124,6 +129,9 @@ def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix],
     solution at O(dt^2) whatever the support.  ``sigma_j`` is known in closed form, so its
     stencil error is computed exactly and moved to the right-hand side; what remains is the
     truncation error of smooth functions, of the stencil's full order.
+
+    (``chain`` is not used; it is kept for the callers that have it.)  The solve computes
+    this once and hands it to the method and to the residual check.
     """
     model, ref = problem.model, problem.reference
     p, q, n = model.p, model.q, ref.n
@@ -157,25 +165,30 @@ def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix],
     bs = np.concatenate([np.broadcast_to(N @ vj, (hi - lo, N.shape[0])) for _, vj, _, lo, hi in kinks])
     sigs = _ramp_response_batch(M, bs, taus)
     offs = np.cumsum([0] + [hi - lo for *_, lo, hi in kinks])
+    lx, ll, lu0 = lay.x, lay.lam, lay.u(0)
     for (tj, vj, rows, lo, hi), o in zip(kinks, offs):
         tau = taus[o:o + hi - lo]
         sig = sigs[o:o + hi - lo]  # (len, s)
         dsig = sig @ M.T + np.outer(np.maximum(tau, 0.0), N @ vj)
         su = [sig[:, lay.u(k)] for k in range(2 * m)] + [dsig[:, lay.u(2 * m - 1)]]
-        for k in rows:
-            i = k - lo
-            cols = slice(starts[k] - lo, starts[k] - lo + ls)
-            pos = k - starts[k]
+        # the rows of one kink at once, grouped by their position in the window (centred but
+        # near the ends of the path): np.matmul of a stack of windows laid out as the rows of
+        # ``sig`` gives each row the bits of its own stencil product
+        pos_all = rows - starts[rows]
+        for pos in np.unique(pos_all):
+            kk = rows[pos_all == pos]
+            ii = kk - lo
+            wins = sig[(starts[kk] - lo)[:, None] + np.arange(ls)[None, :]]  # (r, ls, s)
             d1 = tables[1][pos]
-            out[k, :p] += d1 @ sig[cols, lay.x] - dsig[i, lay.x]
-            out[k, p:2 * p] += d1 @ sig[cols, lay.lam] - dsig[i, lay.lam]
-            acc = np.zeros(q)
+            out[kk, :p] += np.matmul(d1, wins[:, :, lx]) - dsig[ii, lx]
+            out[kk, p:2 * p] += np.matmul(d1, wins[:, :, ll]) - dsig[ii, ll]
+            acc = np.zeros((len(kk), q))
             for order, c in enumerate(coeffs):
                 if c == 0.0:
                     continue
-                val = tables[order][pos] @ su[0][cols] if order else su[0][i]
-                acc += c * (val - su[order][i])
-            out[k, 2 * p:] += acc
+                val = np.matmul(tables[order][pos], wins[:, :, lu0]) if order else su[0][ii]
+                acc += c * (val - su[order][ii])
+            out[kk, 2 * p:] += acc
     return out
 
 

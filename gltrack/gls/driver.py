@@ -23,23 +23,18 @@ from ..constants import (
     RESIDUAL_TOLERANCE,
     SOLVERS,
 )
+from ..core.diffmat import apply_derivative
 from ..core.model import grid_refinement, rest_state, uncontrollable_outputs
 from ..errors import IllPosedError, SolveError
 from .banded import solve_banded
-from .discretise import (
-    chain_matrices,
-    input_equation_coeffs,
-    kink_corrections,
-    refine_reference,
-    rest_conditions,
-)
+from .discretise import input_equation_coeffs, kink_corrections, refine_reference, rest_conditions
 from .problem import Solution, TrackingProblem
 from .sparse import solve_sparse
 
 __all__ = ["METHODS", "DEFAULT_METHOD", "solve", "unpack", "accept", "check_controllable", "solve_accepted",
            "discretisation_error_estimate", "accept_discretisation"]
 
-#: solver name (:data:`gltrack.constants.SOLVERS`) -> function(problem) -> (z, info)
+#: solver name (:data:`gltrack.constants.SOLVERS`) -> function(problem, kinks=None) -> (z, info)
 METHODS = dict(zip(SOLVERS, (solve_banded, solve_sparse)))
 DEFAULT_METHOD = SOLVERS[0]
 
@@ -74,15 +69,18 @@ def solve(problem: TrackingProblem, method: str | None = None) -> Solution:
     xi0 = problem.reference.xi[0].copy()
     x_c, u_c = rest_state(problem.model, xi0)
     shifted = replace(problem, reference=replace(problem.reference, xi=problem.reference.xi - xi0))
-    z, info = METHODS[method](shifted)
-    sol = unpack(shifted, z, method, info)
+    # the kink corrections of the right-hand side: computed once, for the method and the residuals
+    kinks = kink_corrections(shifted, None, input_equation_coeffs(problem.mus))
+    z, info = METHODS[method](shifted, kinks=kinks)
+    sol = unpack(shifted, z, method, info, kinks=kinks)
     sol.x += x_c
     sol.u += u_c
     sol.du[0] = sol.u
     return sol
 
 
-def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str, float]) -> Solution:
+def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str, float],
+           kinks: np.ndarray | None = None) -> Solution:
     """Split ``z`` into named signals and compute solver-independent accuracy figures:
     the residual of every discretised equation and the boundary-condition error.
 
@@ -91,34 +89,40 @@ def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str,
     over the grid, and likewise for the co-state and input equations.  That is invariant
     under a change of units of any signal or of time (every term of one equation scales
     alike), unlike a residual relative to ``|x'|``, which cancellation makes tiny for the
-    co-state (``C^T C x`` and ``C^T xi`` are large and nearly equal)."""
+    co-state (``C^T C x`` and ``C^T xi`` are large and nearly equal).  ``kinks`` is
+    :func:`~gltrack.gls.discretise.kink_corrections` of ``problem`` where the caller has it."""
     model, ref = problem.model, problem.reference
     p, q, n = model.p, model.q, ref.n
     if not np.all(np.isfinite(z)):
         raise SolveError("the solve produced non-finite values (the problem is numerically singular)")
     Z = z.reshape(n, 2 * p + q)
     x, lam, u = Z[:, :p], Z[:, p:2 * p], Z[:, 2 * p:]
-    chain = chain_matrices(n, ref.dt, problem.support, problem.m)
-    du = [np.asarray(Dk @ u) for Dk in chain]
+    S, dt = problem.support, ref.dt
+    if 2 * problem.m >= S:
+        raise IllPosedError(f"support {S} is too short for derivative order {2 * problem.m} "
+                            f"(needs support >= {2 * problem.m + 1})")
+    # D_k u for k = 0..2m (the products of the sparse D_k, bit for bit, without the matrices)
+    du = [u + 0.0] + [apply_derivative(u, dt, S, k) for k in range(1, 2 * problem.m + 1)]
     res = {k: float(v) for k, v in info.items()}
     m = problem.m
     A, B, C = model.A, model.B, model.C
     inner = slice(1, n - 1)
     coeffs = input_equation_coeffs(problem.mus)
-    ker = kink_corrections(problem, chain, coeffs)
-    aD = [abs(Dk) for Dk in chain]
+    ker = kink_corrections(problem, None, coeffs) if kinks is None else kinks
     ax, al, au = np.abs(x), np.abs(lam), np.abs(u)
-    dx = chain[1] @ x
+    d1x, d1l = apply_derivative(ax, dt, S, 1, absolute=True), apply_derivative(al, dt, S, 1, absolute=True)
+    dx = apply_derivative(x, dt, S, 1)
     fx = x @ A.T + u @ B.T
-    res["dynamics_rel"] = _rel((dx - fx - ker[:, :p])[inner], aD[1] @ ax + ax @ np.abs(A).T + au @ np.abs(B).T)
-    dl = chain[1] @ lam
+    res["dynamics_rel"] = _rel((dx - fx - ker[:, :p])[inner], d1x + ax @ np.abs(A).T + au @ np.abs(B).T)
+    dl = apply_derivative(lam, dt, S, 1)
     fl = -(x @ (C.T @ C)) - lam @ A + ref.xi @ C
     res["costate_rel"] = _rel((dl - fl - ker[:, p:2 * p])[inner],
-                              aD[1] @ al + ax @ np.abs(C.T @ C) + al @ np.abs(A) + np.abs(ref.xi) @ np.abs(C))
+                              d1l + ax @ np.abs(C.T @ C) + al @ np.abs(A) + np.abs(ref.xi) @ np.abs(C))
     terms = [coeffs[k] * du[k] for k in range(2 * m + 1) if coeffs[k]]
     tl = (-1) ** m * lam @ B
     ru = sum(terms) + tl - ker[:, 2 * p:]
-    size = sum(abs(coeffs[k]) * (aD[k] @ au if k else au) for k in range(2 * m + 1) if coeffs[k]) + al @ np.abs(B)
+    size = sum(abs(coeffs[k]) * (apply_derivative(au, dt, S, k, absolute=True) if k else au)
+               for k in range(2 * m + 1) if coeffs[k]) + al @ np.abs(B)
     res["input_rel"] = _rel(ru[m:n - m], size)
     rc = rest_conditions(problem)
     bc = [x[0] - rc.x0, x[-1] - rc.xf, u[0] - rc.u0, u[-1] - rc.uf]
