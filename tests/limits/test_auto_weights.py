@@ -211,7 +211,7 @@ def test_tolerance_refuses_a_program_that_does_not_follow(tmp_path):
     code, _, err = run_cli("compile", str(path), "--out", str(tmp_path / "out"), "-q")
     assert code == 0, err
     rep = json.loads((tmp_path / "out" / "hoist" / "report.json").read_text())
-    assert 0.06 < rep["weights"]["max_error"] <= 0.15 and rep["weights"]["tolerance"] == pytest.approx(0.15)
+    assert 0.06 < rep["weights"]["max_error"] <= 0.6 and rep["weights"]["tolerance"] == pytest.approx(0.6)  # 20 % of 3 m
     assert rep["metrics"]["max_error"] == pytest.approx(rep["weights"]["max_error"], rel=1e-12)
 
 
