@@ -11,7 +11,7 @@ __all__ = [
     "RESIDUAL_TOLERANCE", "BOUNDARY_TOLERANCE", "LAMBDA_DT_MAX", "MAX_GRID_REFINEMENT",
     "DISCRETISATION_TOLERANCE", "ERROR_ESTIMATE_MAX_N",
     "DEFAULT_TAU_RANGE", "TAU_TOL", "TAU_GRID_RATIO", "TAU_COARSE_RATIO", "TAU_COARSE_ABOVE",
-    "TAU_VALLEY_BELOW", "DEFAULT_TRACKING_TOLERANCE",
+    "TAU_VALLEY_BELOW", "DEFAULT_TRACKING_TOLERANCE", "AUTO_MAX_REFINEMENT",
     "DEFAULT_MEMORY_BUDGET", "MEMORY_BUDGET_ENV", "BANDED_STORE_ENV", "STAGE_PREFIX",
     "COMMAND_LINE", "EXPORT_FORMATS", "CARTESIAN_FORMATS", "UR_PERIOD", "MAX_STREAM_SAMPLES",
     "SHAPERS", "SIMULATORS", "BLAS_THREADS",
@@ -61,6 +61,10 @@ TAU_COARSE_ABOVE = 1e3
 #: a scan valley (a grid point below both neighbours) whose worst limit ratio is under this
 #: is searched for a feasible island by golden section
 TAU_VALLEY_BELOW = 3.0
+#: ``weights: auto`` skips (as refused) a tau whose optimal motion needs a grid more than this
+#: many times finer than dt: tau far below dt means nothing on the grid, and the search
+#: would pay up to MAX_GRID_REFINEMENT times the samples for each such solve
+AUTO_MAX_REFINEMENT = 2
 #: default tracking tolerance of ``weights: auto``: this fraction of the largest waypoint extent
 #: (corner-cutting within it is tracking; a boom that moves 4 m of a 24 m path is not)
 DEFAULT_TRACKING_TOLERANCE = 0.2

@@ -44,6 +44,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..constants import (
+    AUTO_MAX_REFINEMENT,
     DEFAULT_TAU_RANGE,
     DEFAULT_TRACKING_TOLERANCE,
     QUANTITIES,
@@ -53,6 +54,7 @@ from ..constants import (
     TAU_TOL,
     TAU_VALLEY_BELOW,
 )
+from ..core.model import grid_refinement
 from ..errors import IllPosedError, LimitUnattainable, SolveError
 from ..gls.driver import accept_discretisation, solve_accepted
 from ..gls.problem import Solution, TrackingProblem
@@ -258,6 +260,12 @@ def auto_weights(problem: TrackingProblem, lset: LimitSet, *, ratio: float = 1.0
         e = _Eval(tau)
         cache[tau] = e
         prob = replace(problem, mus=auto_mus(tau, ratio))
+        model = prob.model
+        k = grid_refinement(model.A, model.B, model.C, prob.mus, prob.reference.dt)
+        if k > AUTO_MAX_REFINEMENT:  # tau far below dt: the search does not pay for a finer grid
+            e.error = (f"tau = {tau:.3g} s is too small for the grid (its optimal motion needs a grid "
+                       f"{k} times finer than dt = {prob.reference.dt:g} s)")
+            return e
         try:
             with np.errstate(all="ignore"):  # far below dt the solve can blow up: infeasible, not an error
                 sol = solve_accepted(prob, method)
