@@ -61,10 +61,11 @@ TAU_COARSE_ABOVE = 1e3
 #: a scan valley (a grid point below both neighbours) whose worst limit ratio is under this
 #: is searched for a feasible island by golden section
 TAU_VALLEY_BELOW = 3.0
-#: ``weights: auto`` skips (as refused) a tau whose optimal motion needs a grid more than this
-#: many times finer than dt: tau far below dt means nothing on the grid, and the search
-#: would pay up to MAX_GRID_REFINEMENT times the samples for each such solve
-AUTO_MAX_REFINEMENT = 2
+#: ``weights: auto`` skips (as refused, at the cost of one eigenvalue computation) a tau whose
+#: optimal motion needs a grid more than this many times finer than dt; a smaller bound would
+#: miss feasible tau (measured: a 0.3 m crane at 10 ms is feasible at tau = 0.0039 s, which
+#: needs 3x)
+AUTO_MAX_REFINEMENT = MAX_GRID_REFINEMENT
 #: default tracking tolerance of ``weights: auto``: this fraction of the largest waypoint extent
 #: (corner-cutting within it is tracking; a boom that moves 4 m of a 24 m path is not)
 DEFAULT_TRACKING_TOLERANCE = 0.2

@@ -206,5 +206,11 @@ def grid_refinement(A: np.ndarray, B: np.ndarray, C: np.ndarray, mus: tuple[floa
     ``|lambda| dt <= LAMBDA_DT_MAX``.  Small weights on a slow machine (or a fast mode on a
     coarse grid) need more; 1 for every case of the industrial suite."""
     M, _, _ = augmented_system(A, B, C, mus)
-    lam = float(np.abs(np.linalg.eigvals(M)).max()) if M.size else 0.0
-    return max(1, math.ceil(lam * dt / LAMBDA_DT_MAX - 1e-9))
+    try:
+        lam = float(np.abs(np.linalg.eigvals(M)).max()) if M.size else 0.0
+    except (np.linalg.LinAlgError, ValueError):  # non-finite entries
+        lam = math.inf
+    ratio = lam * dt / LAMBDA_DT_MAX
+    if not math.isfinite(ratio) or ratio > 1e9:
+        return 10**9  # beyond any refinement
+    return max(1, math.ceil(ratio - 1e-9))

@@ -179,12 +179,22 @@ def accept_discretisation(problem: TrackingProblem, sol: Solution,
     requested = problem.support
     while True:
         other = problem.support + 2
-        if other > MAX_SUPPORT:  # compare with the shorter stencil instead; nothing longer to go to
-            est = discretisation_error_estimate(problem, sol, method)
-            alt = None
-        else:
-            alt = solve_accepted(replace(problem, support=other), method)
+        alt = None
+        if other <= MAX_SUPPORT:
+            try:
+                alt = solve_accepted(replace(problem, support=other), method)
+            except (SolveError, IllPosedError):
+                alt = None  # the longer stencil's system is too ill-conditioned: compare with the shorter
+        if alt is not None:
             est = discretisation_error_estimate(problem, sol, method, alt)
+        else:
+            shorter = problem.support - 2
+            if shorter < 2 * problem.m + 1:
+                raise SolveError(f"the setpoints cannot be checked: no second stencil to compare support "
+                                 f"{problem.support} with (the longer one's system is singular)")
+            est = discretisation_error_estimate(problem, sol, method,
+                                                solve_accepted(replace(problem, support=shorter), method))
+            est["discretisation_error_support"] = float(shorter)
         rel = est.get("discretisation_error_rel", 0.0)
         if rel <= DISCRETISATION_TOLERANCE:
             sol.residuals.update(est)

@@ -284,7 +284,7 @@ def auto_weights(problem: TrackingProblem, lset: LimitSet, *, ratio: float = 1.0
         if error_estimate and e.feasible:
             try:
                 prob2, sol2 = accept_discretisation(prob, sol, method)
-            except SolveError as exc:
+            except (SolveError, IllPosedError) as exc:
                 e.checks, e.error, e.exc = None, str(exc), exc
             else:
                 if prob2.support != prob.support:  # a longer stencil was needed: its setpoints decide
