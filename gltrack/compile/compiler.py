@@ -43,7 +43,7 @@ def compile_problem(compiled: CompiledSpec) -> CompileResult:
     want = compiled.spec.error_estimate
     if want is None:  # default: on, except for long programs (the second solve doubles the time)
         want = problem.reference.n <= ERROR_ESTIMATE_MAX_N
-    if want and "hard" not in extra:
+    if want and "hard" not in extra and "robust" not in extra:
         support = problem.support
         problem, sol = accept_discretisation(problem, sol, compiled.solver)
         if problem.support != support:  # a longer stencil was needed: check its setpoints

@@ -73,7 +73,8 @@ from ..gls.discretise import rest_conditions
 from ..gls.problem import Solution, TrackingProblem
 from .checks import LimitSet
 
-__all__ = ["solve_hard", "HardResult", "build_qp", "QP", "MARGIN", "SplineGrid"]
+__all__ = ["solve_hard", "HardResult", "build_qp", "QP", "MARGIN", "SplineGrid", "interval_cost_gram",
+           "natural_sizes", "spline_solution"]
 
 #: limits are reduced by this relative margin in the interior-point solve
 MARGIN = 1e-7
@@ -275,6 +276,16 @@ def _reference_pieces(ref) -> tuple[np.ndarray, list[list[tuple[float, np.ndarra
     return slopes, inside
 
 
+def interval_cost_gram(problem: TrackingProblem) -> np.ndarray:
+    """The quadratic part of the cost on one grid interval: ``int_0^dt [z; w]' Q [z; w] ds``
+    along the exact transition, ``z = [x, u, .., u^(m)]`` at the interval's start and ``w``
+    its constant ``u^(m+1)`` (``Q``: ``C'C`` on the states and ``mu_j^2`` on ``u^(j)``).
+    ``build_qp``'s ``P`` is this block summed over the intervals (with the weights of
+    ``problem``; zero weights give the tracking part alone)."""
+    E, Q, _ = _augmented(problem)
+    return _gram(E, Q, problem.reference.dt)
+
+
 def build_qp(problem: TrackingProblem, lset: LimitSet) -> QP:
     model, ref = problem.model, problem.reference
     n, dt = ref.n, ref.dt
@@ -436,7 +447,7 @@ def _kkt_solve(P: sp.spmatrix, A: sp.spmatrix, c: np.ndarray, b: np.ndarray,
     return s[:nv], s[nv:], res
 
 
-def _natural_sizes(problem: TrackingProblem, qp: QP) -> np.ndarray:
+def natural_sizes(problem: TrackingProblem, qp: QP) -> np.ndarray:
     """The size of each unknown: the peak of the unconstrained optimum's component (states,
     each input derivative order and axis), which changes with the problem's units exactly as
     the unknown does.  Found on a first scaling from the path alone (travel over the time of
@@ -540,7 +551,7 @@ def solve_hard(problem: TrackingProblem, lset: LimitSet, *, polish: bool = True,
     """The minimum-tracking-error trajectory within the hard limits of ``lset``."""
     _precheck(problem, lset)
     qp = build_qp(problem, lset)
-    sc = _scale(qp, _natural_sizes(problem, qp))
+    sc = _scale(qp, natural_sizes(problem, qp))
     warnings: list[str] = []
     margin = MARGIN
     status, iters, sol = "", 0, None
@@ -602,7 +613,7 @@ def solve_hard(problem: TrackingProblem, lset: LimitSet, *, polish: bool = True,
     info["polished"] = polished
     v = sc.s * vs
     info["objective"] = float(0.5 * v @ (qp.P @ v) + qp.c @ v + qp.const)
-    solution = _solution(problem, qp, v, status)
+    solution = spline_solution(problem, qp, v, status)
     active = _active_intervals(qp, active_mask, problem.reference.t)
     if qp.cones:
         active += _active_cones(qp, v, problem.reference.t)
@@ -702,7 +713,10 @@ def _objective(sc: _Scaled, v: np.ndarray) -> float:
     return float(0.5 * v @ (sc.P @ v) + sc.c @ v)
 
 
-def _solution(problem: TrackingProblem, qp: QP, v: np.ndarray, status: str) -> Solution:
+def spline_solution(problem: TrackingProblem, qp: QP, v: np.ndarray, status: str) -> Solution:
+    """The :class:`~gltrack.gls.problem.Solution` of the QP's unknowns ``v`` (layout
+    ``qp.grid``): states and the written input derivatives at the knots (order ``m + 1`` as
+    the mean of the adjacent intervals), the transition and boundary residuals."""
     grid = qp.grid
     n, p, q, m = grid.n, grid.p, grid.q, grid.m
     ref = problem.reference

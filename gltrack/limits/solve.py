@@ -15,6 +15,7 @@ from ..gls.problem import Solution, TrackingProblem
 from .auto import auto_weights
 from .checks import LimitCheck, limit_checks, limit_set
 from .hard import build_qp, solve_hard
+from .robust import solve_robust
 
 if TYPE_CHECKING:
     from ..spec.build import CompiledSpec
@@ -59,6 +60,14 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
     extra: dict = {"limit_mode": lset.mode}
     check_controllable(problem)  # an output the inputs cannot move is refused by name, before any solve
     w = spec.weights
+    robust = getattr(compiled, "robust", None)
+    if robust is not None:
+        res = solve_robust(problem, robust.models, lset, objective=robust.objective, residual=robust.residual,
+                           hold=robust.hold, values=robust.values)
+        sol = res.solution
+        checks = limit_checks(sol.t, sol.du, lset)
+        extra["robust"] = {"params": {nm: robust.nominal[nm] for nm in robust.names}, **res.report()}
+        return problem, sol, checks, extra
     if getattr(w, "mode", None) == "auto":
         want = spec.error_estimate  # as the compile will decide (compiler.compile_problem)
         if want is None:

@@ -37,10 +37,10 @@ from ..errors import ExprError, GltrackError, OptionError, SpecError, YamlError
 from ..gls.problem import TrackingProblem
 from .expr import evaluate
 from .located import format_loc, line_for, located_error
-from .schema import NAME_RE, AutoWeightsSpec, CraneModel, Spec, URScriptOptions, start_weights, stencil_support
+from .schema import NAME_RE, REL_RE, AutoWeightsSpec, CraneModel, Spec, URScriptOptions, start_weights, stencil_support
 from .yamlio import load_yaml
 
-__all__ = ["CompiledSpec", "load_spec", "parse_spec", "compile_spec", "validate_export", "parse_memory_budget",
+__all__ = ["CompiledSpec", "RobustSetup", "robust_setup", "build_model", "load_spec", "parse_spec", "compile_spec", "validate_export", "parse_memory_budget",
            "resolve_memory_budget", "estimate_memory"]
 
 _SIZE_RE = re.compile(r"^\s*([0-9]+(?:\.[0-9]*)?(?:[eE][-+]?[0-9]+)?)\s*([KMGT]i?B?|B)?\s*$", re.IGNORECASE)
@@ -93,6 +93,84 @@ class CompiledSpec:
     problem: TrackingProblem
     solver: str
     raw: bytes = b""  # the spec file's bytes (copied to OUT/<name>/spec.yaml)
+    #: the scenario models of a ``robust:`` block (None without one)
+    robust: RobustSetup | None = None
+
+
+@dataclass
+class RobustSetup:
+    """The scenarios of a ``robust:`` block: one model per point of the parameter grid."""
+
+    names: tuple[str, ...]  # the varied parameters
+    nominal: dict[str, float]  # their values in the spec's model
+    values: list[dict[str, float]]  # per scenario: name -> value
+    models: list[LinearModel]
+    objective: str
+    residual: float | None
+    hold: float | None
+
+
+def robust_setup(spec: Spec, lines: dict | None = None, source: str = "<spec>") -> RobustSetup | None:
+    """Resolve and check the ``robust:`` block (ranges relative to the nominal values, the
+    scenario grid, each scenario's model); None without one."""
+    rb = spec.robust
+    if rb is None:
+        return None
+    lines = lines or {}
+    mdl = spec.model
+    if isinstance(spec.weights, AutoWeightsSpec):
+        raise located_error(source, lines, ("robust",), "a robust program needs fixed weights {mu1, mu2} "
+                            "(weights: auto is not supported with robust)")
+    known = mdl.params.model_dump() if isinstance(mdl, CraneModel) else dict(mdl.params)
+    axes: list[np.ndarray] = []
+    nominal: dict[str, float] = {}
+    for name, ends in rb.params.items():
+        loc = ("robust", "params", name)
+        if name not in known:
+            raise located_error(source, lines, loc, f"unknown model parameter {name!r} (parameters: "
+                                f"{', '.join(known) or 'none'})")
+        nom = float(known[name])
+        vals = []
+        for e in ends:
+            if isinstance(e, str):
+                mm = REL_RE.match(e)
+                if mm is None:
+                    raise located_error(source, lines, loc, f"{e!r} is neither a number nor a percentage")
+                vals.append(nom * (1.0 + float(mm.group(1)) / 100.0))
+            else:
+                vals.append(float(e))
+        lo, hi = vals
+        if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+            raise located_error(source, lines, loc, f"must be [lo, hi] with lo <= hi, got [{lo:g}, {hi:g}]")
+        nominal[name] = nom
+        k = rb.scenarios
+        axes.append(np.array([0.5 * (lo + hi)]) if k == 1 else np.linspace(lo, hi, k))
+    grids = np.meshgrid(*axes, indexing="ij")
+    points = np.column_stack([g.ravel() for g in grids])
+    if len(points) > 1000:
+        raise located_error(source, lines, ("robust", "scenarios"),
+                            f"{len(points)} scenarios ({rb.scenarios} per parameter, {len(axes)} parameters): "
+                            "at most 1000")
+    names = tuple(rb.params)
+    values = [dict(zip(names, map(float, pt))) for pt in points]
+    models = []
+    for val in values:
+        if isinstance(mdl, CraneModel):
+            bad = [nm for nm in names if val[nm] <= 0 and nm != "damping"] + \
+                  [nm for nm in names if val[nm] < 0 and nm == "damping"]
+            if bad:
+                raise located_error(source, lines, ("robust", "params", bad[0]),
+                                    f"the range reaches {bad[0]} = {val[bad[0]]:g}, not a valid crane")
+        try:
+            model = build_model(spec, lines, source, val)
+        except SpecError as exc:
+            raise located_error(source, lines, ("robust", "params"),
+                                f"a scenario {val} gives an invalid model: {exc.message}") from None
+        if not np.all(np.isfinite(model.A)) or not np.all(np.isfinite(model.B)):
+            raise located_error(source, lines, ("robust", "params"),
+                                f"the scenario {val} gives a model with non-finite entries")
+        models.append(model)
+    return RobustSetup(names, nominal, values, models, rb.objective, rb.residual, rb.hold)
 
 
 _UNION_TAGS = {"crane2d", "linear", "function-after[_names(), list[str]]", "fixed-weights", "auto-weights"}
@@ -290,7 +368,8 @@ def load_spec(path: str | Path, *, solver: str | None = None,
         raise SpecError(f"solver {solver!r} is not available (available: {', '.join(SOLVERS)})",
                         file=source, path="solver", line=lines.get(("solver",)))
     problem = compile_spec(spec, lines, source, memory_budget=memory_budget, solver=solver)
-    return CompiledSpec(spec, name, source, hashlib.sha256(raw).hexdigest(), problem, solver, raw)
+    robust = robust_setup(spec, lines, source)
+    return CompiledSpec(spec, name, source, hashlib.sha256(raw).hexdigest(), problem, solver, raw, robust)
 
 
 def _matrix(rows: list[list[Any]], params: dict[str, float], shape: tuple[int, int], key: str,
@@ -332,45 +411,57 @@ def _size(nbytes: float) -> str:
     return f"{nbytes:.0f} B"
 
 
+def build_model(spec: Spec, lines: dict | None = None, source: str = "<spec>",
+                values: dict[str, float] | None = None) -> LinearModel:
+    """The spec's model, with the parameters of ``values`` (name -> value) replacing the
+    spec's (a robust scenario: the A/B/C expressions are evaluated again)."""
+    lines = lines or {}
+    mdl = spec.model
+    values = values or {}
+    if isinstance(mdl, CraneModel):
+        pr = mdl.params.model_dump()
+        pr.update(values)
+        model = crane2d(pr["length"], pr["mass"], pr["damping"], pr["gravity"])
+        return model
+    params = {**mdl.params, **values}
+    p, q = len(mdl.states), len(mdl.inputs)
+    A = _matrix(mdl.A, params, (p, p), "A", source, lines)
+    B = _matrix(mdl.B, params, (p, q), "B", source, lines)
+    if mdl.outputs and isinstance(mdl.outputs[0], str):
+        names = list(mdl.outputs)
+        for i, nm in enumerate(names):
+            if nm not in mdl.states:
+                raise located_error(source, lines, ("model", "outputs", i),
+                           f"{nm!r} is not a state (states: {', '.join(mdl.states)})")
+        if len(set(names)) != len(names):
+            raise located_error(source, lines, ("model", "outputs"), "tracked states must be unique")
+        C = np.zeros((len(names), p))
+        for i, nm in enumerate(names):
+            C[i, mdl.states.index(nm)] = 1.0
+        if mdl.output_names is not None:
+            raise located_error(source, lines, ("model", "output_names"),
+                       "only for a matrix C: tracked states are named already")
+    else:
+        rows = mdl.outputs
+        if not rows:
+            raise located_error(source, lines, ("model", "outputs"), "must name at least one tracked state")
+        C = _matrix(rows, params, (len(rows), p), "outputs", source, lines)
+        names = mdl.output_names or [f"y{i + 1}" for i in range(len(rows))]
+        if len(names) != len(rows):
+            raise located_error(source, lines, ("model", "output_names"),
+                       f"must have {len(rows)} names, one per row of the output matrix")
+        if not np.any(C):
+            raise located_error(source, lines, ("model", "outputs"), "the output matrix is zero")
+    model = LinearModel(A, B, C, tuple(mdl.states), tuple(mdl.inputs), tuple(names), "linear",
+                        dict(params))
+    return model
+
+
 def compile_spec(spec: Spec, lines: dict | None = None, source: str = "<spec>", *,
                  memory_budget: int = DEFAULT_MEMORY_BUDGET, solver: str = SOLVERS[0]) -> TrackingProblem:
     """Turn a validated spec into a :class:`~gltrack.gls.problem.TrackingProblem`."""
     lines = lines or {}
-    mdl = spec.model
-    if isinstance(mdl, CraneModel):
-        pr = mdl.params
-        model = crane2d(pr.length, pr.mass, pr.damping, pr.gravity)
-    else:
-        p, q = len(mdl.states), len(mdl.inputs)
-        A = _matrix(mdl.A, mdl.params, (p, p), "A", source, lines)
-        B = _matrix(mdl.B, mdl.params, (p, q), "B", source, lines)
-        if mdl.outputs and isinstance(mdl.outputs[0], str):
-            names = list(mdl.outputs)
-            for i, nm in enumerate(names):
-                if nm not in mdl.states:
-                    raise located_error(source, lines, ("model", "outputs", i),
-                               f"{nm!r} is not a state (states: {', '.join(mdl.states)})")
-            if len(set(names)) != len(names):
-                raise located_error(source, lines, ("model", "outputs"), "tracked states must be unique")
-            C = np.zeros((len(names), p))
-            for i, nm in enumerate(names):
-                C[i, mdl.states.index(nm)] = 1.0
-            if mdl.output_names is not None:
-                raise located_error(source, lines, ("model", "output_names"),
-                           "only for a matrix C: tracked states are named already")
-        else:
-            rows = mdl.outputs
-            if not rows:
-                raise located_error(source, lines, ("model", "outputs"), "must name at least one tracked state")
-            C = _matrix(rows, mdl.params, (len(rows), p), "outputs", source, lines)
-            names = mdl.output_names or [f"y{i + 1}" for i in range(len(rows))]
-            if len(names) != len(rows):
-                raise located_error(source, lines, ("model", "output_names"),
-                           f"must have {len(rows)} names, one per row of the output matrix")
-            if not np.any(C):
-                raise located_error(source, lines, ("model", "outputs"), "the output matrix is zero")
-        model = LinearModel(A, B, C, tuple(mdl.states), tuple(mdl.inputs), tuple(names), "linear",
-                            dict(mdl.params))
+    model = build_model(spec, lines, source)
     ref = spec.reference
     r = model.r
     wp = ref.waypoints

@@ -17,12 +17,14 @@ from ..constants import DEFAULT_SUPPORT, DEFAULT_TAU_RANGE, EXPORT_FORMATS, MAX_
 from .located import Entry, NonNeg, Num, PerAxis, PosNum, Strict
 
 __all__ = ["Spec", "CraneModel", "CraneParams", "LinearModelSpec", "ReferenceSpec", "WeightsSpec",
-           "AutoWeightsSpec", "LimitsSpec", "ExportSpec", "UnitsSpec", "FrameSpec", "TableOptions", "CamOptions",
+           "AutoWeightsSpec", "LimitsSpec", "RobustSpec", "REL_RE", "ExportSpec", "UnitsSpec", "FrameSpec", "TableOptions", "CamOptions",
            "Ros2Options", "URScriptOptions", "NAME_RE", "IDENT_RE", "derivative_order", "stencil_support", "start_weights",
            "json_schema"]
 
 NAME_RE = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9._-]*$")
 IDENT_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: a relative bound of a ``robust.params`` range: ``-20%``, ``+5.5%``
+REL_RE = re.compile(r"^\s*([-+]?[0-9]+(?:\.[0-9]*)?)\s*%\s*$")
 
 
 # -- the export block ----------------------------------------------------------------------
@@ -263,6 +265,34 @@ class LimitsSpec(Strict):
         return self
 
 
+RangeEnd = Union[Annotated[float, Field(strict=True, allow_inf_nan=False)], str]
+
+
+class RobustSpec(Strict):
+    """``robust:``: one input for a family of models (:mod:`gltrack.limits.robust`)."""
+
+    params: dict[str, Annotated[list[RangeEnd], Field(min_length=2, max_length=2)]] = Field(
+        min_length=1, description="model parameter -> [lo, hi]: numbers, or percentages of the nominal value "
+                                  "('-20%', '+20%'); crane params or a linear model's params")
+    scenarios: int = Field(5, ge=1, le=101, description="models spread evenly over each range (a grid for "
+                                                         "several parameters); 1: the middle of the range")
+    objective: Literal["mean", "worst"] = Field("mean", description="mean or worst of the scenarios' tracking costs")
+    residual: PosNum | None = Field(None, description="bound on every scenario's residual motion after the end: "
+                                                      "the distance of the tracked outputs from the final waypoint "
+                                                      "(output units, m)")
+    hold: NonNeg | None = Field(None, description="bound on each input's excursion from its rest position "
+                                                  "during the dwells (input units, m; 0: held)")
+
+    @field_validator("params")
+    @classmethod
+    def _ends(cls, v: dict[str, list]) -> dict[str, list]:
+        for name, ends in v.items():
+            for e in ends:
+                if isinstance(e, str) and not REL_RE.match(e):
+                    raise ValueError(f"{name}: {e!r} is neither a number nor a percentage such as '-20%'")
+        return v
+
+
 class Spec(Strict):
     """A gltrack spec, version 1."""
 
@@ -280,6 +310,8 @@ class Spec(Strict):
                                         "with a longer stencil, and refuse unreliable setpoints (exit 3); "
                                         "default: on up to 200 000 samples")
     export: ExportSpec | None = Field(None, description="controller cycle, frame, units and formats")
+    robust: RobustSpec | None = Field(None, description="one input for a range of model parameters "
+                                      "(rope lengths, loads): scenario models sharing the input")
 
     @field_validator("name")
     @classmethod
