@@ -205,19 +205,26 @@ def _factor_rows(G: np.ndarray, n: int, nz: int, size: int) -> sp.csr_matrix:
 
 def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, objective: str = "mean",
                  residual: float | None = None, hold: float | None = None,
-                 values: list[dict] | None = None, max_iter: int = 400) -> RobustResult:
+                 values: list[dict] | None = None, check_models: list | None = None,
+                 check_values: list[dict] | None = None, max_iter: int = 400) -> RobustResult:
     """The robust program of the module docstring for the scenario ``models`` (each a
     :class:`~gltrack.core.model.LinearModel` with the inputs and outputs of
-    ``problem.model``, the nominal one); ``lset``'s limits are enforced."""
+    ``problem.model``, the nominal one); ``lset``'s limits are enforced.  ``check_models``:
+    further models where only the residual bound is imposed (no tracking cost: the points
+    between the scenarios, so that the bound holds across the range)."""
     if objective not in ("mean", "worst"):
         raise IllPosedError(f"robust objective must be 'mean' or 'worst', got {objective!r}")
     ref = problem.reference
     n, dt, m = ref.n, ref.dt, problem.m
     nominal = problem.model
     p, q = nominal.p, nominal.q
-    N = len(models)
-    if N == 0:
+    n_obj = len(models)
+    if n_obj == 0:
         raise IllPosedError("robust: no scenario")
+    check_models = list(check_models or []) if residual is not None else []
+    obj_models = list(models)
+    models = obj_models + check_models
+    N = len(models)
     probs = [TrackingProblem(md, ref, problem.mus, problem.support) for md in models]
     empty = LimitSet(lset.axes)
     qp_nom = build_qp(problem, lset)
@@ -274,9 +281,11 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
         const = 0.0
         for s, qp in enumerate(qps):
             Pc = qp.P.tocoo()
-            P = P + sp.csr_matrix((Pc.data / N, (maps[s][Pc.row], maps[s][Pc.col])), shape=(NV, NV))
-            np.add.at(c, maps[s], qp.c / N)
-            const += qp.const / N
+            if s >= n_obj:
+                break
+            P = P + sp.csr_matrix((Pc.data / n_obj, (maps[s][Pc.row], maps[s][Pc.col])), shape=(NV, NV))
+            np.add.at(c, maps[s], qp.c / n_obj)
+            const += qp.const / n_obj
     else:
         ptrack0 = _interval_sum(interval_cost_gram(TrackingProblem(models[0], ref, (0.0,) * m, problem.support)),
                                 n, nz)
@@ -342,7 +351,7 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
             row = sp.csr_matrix((np.ones(len(taus)), (np.zeros(len(taus), int), taus)), shape=(1, NV))
             lin_blocks.append(row); lin_rhs.append(np.array([residual])); lin_scale.append(np.array([residual]))
     if objective == "worst":
-        for s, qp in enumerate(qps):
+        for s, qp in enumerate(qps[:n_obj]):
             G = interval_cost_gram(TrackingProblem(models[s], ref, (0.0,) * m, problem.support))
             Fs = _factor_rows(G, n, nz, gsize)
             Fm = _remap(Fs, None, maps[s], (Fs.shape[0], NV))
@@ -432,7 +441,13 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
 
     scen = []
     costs = []
-    for s in range(N):
+    checks = []
+    for s in range(n_obj, N):
+        xs_ = V[NU + s * n * p:NU + (s + 1) * n * p].reshape(n, p)
+        fig = figures(models[s], xs_, groups[s])
+        checks.append({"params": dict(check_values[s - n_obj]) if check_values else {},
+                       "residual": fig["residual"], "residual_bound": fig["residual_bound"]})
+    for s in range(n_obj):
         xs_ = V[NU + s * n * p:NU + (s + 1) * n * p].reshape(n, p)
         v_s = np.concatenate([np.hstack([xs_, Uz]).ravel(), W.ravel()])
         Ptr = _interval_sum(interval_cost_gram(TrackingProblem(models[s], ref, (0.0,) * m, problem.support)), n, nz)
@@ -449,9 +464,10 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
             excursion = max(excursion, float(np.abs(u[knots] - urest).max()))
     nomfig["dwell_excursion"] = excursion
     objective_value = float(0.5 * V @ (P @ V) + c @ V + const)
-    info = {"objective": objective, "scenario_count": N, "residual_limit": residual, "hold": hold,
+    info = {"objective": objective, "scenario_count": n_obj, "residual_limit": residual, "hold": hold,
             "solver": f"clarabel {clarabel.__version__}", "iterations": int(sol.iterations),
-            "dwell_excursion": excursion, "worst_residual": max(e["residual"] for e in scen),
+            "dwell_excursion": excursion, "worst_residual": max(e["residual"] for e in scen + checks),
+            "residual_checks": checks,
             "mean_tracking_cost": float(np.mean(costs)), "worst_tracking_cost": float(np.max(costs)),
             "end_states": "free (residual bounded)" if residual is not None else "at rest in every scenario"}
     return RobustResult(solution, status, objective_value, scen, nomfig, info, V)

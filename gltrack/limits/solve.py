@@ -63,7 +63,8 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
     robust = getattr(compiled, "robust", None)
     if robust is not None:
         res = solve_robust(problem, robust.models, lset, objective=robust.objective, residual=robust.residual,
-                           hold=robust.hold, values=robust.values)
+                           hold=robust.hold, values=robust.values, check_models=robust.check_models,
+                           check_values=robust.check_values)
         sol = res.solution
         checks = limit_checks(sol.t, sol.du, lset)
         extra["robust"] = {"params": {nm: robust.nominal[nm] for nm in robust.names}, **res.report()}

@@ -105,6 +105,10 @@ class RobustSetup:
     nominal: dict[str, float]  # their values in the spec's model
     values: list[dict[str, float]]  # per scenario: name -> value
     models: list[LinearModel]
+    #: with ``residual``: the models between neighbouring scenarios (the midpoints of the
+    #: grid), where the residual bound is imposed as well (they carry no tracking cost)
+    check_values: list[dict[str, float]]
+    check_models: list[LinearModel]
     objective: str
     residual: float | None
     hold: float | None
@@ -145,32 +149,49 @@ def robust_setup(spec: Spec, lines: dict | None = None, source: str = "<spec>") 
         nominal[name] = nom
         k = rb.scenarios
         axes.append(np.array([0.5 * (lo + hi)]) if k == 1 else np.linspace(lo, hi, k))
+    names = tuple(rb.params)
     grids = np.meshgrid(*axes, indexing="ij")
     points = np.column_stack([g.ravel() for g in grids])
     if len(points) > 1000:
         raise located_error(source, lines, ("robust", "scenarios"),
                             f"{len(points)} scenarios ({rb.scenarios} per parameter, {len(axes)} parameters): "
                             "at most 1000")
-    names = tuple(rb.params)
     values = [dict(zip(names, map(float, pt))) for pt in points]
-    models = []
-    for val in values:
-        if isinstance(mdl, CraneModel):
-            bad = [nm for nm in names if val[nm] <= 0 and nm != "damping"] + \
-                  [nm for nm in names if val[nm] < 0 and nm == "damping"]
-            if bad:
-                raise located_error(source, lines, ("robust", "params", bad[0]),
-                                    f"the range reaches {bad[0]} = {val[bad[0]]:g}, not a valid crane")
-        try:
-            model = build_model(spec, lines, source, val)
-        except SpecError as exc:
-            raise located_error(source, lines, ("robust", "params"),
-                                f"a scenario {val} gives an invalid model: {exc.message}") from None
-        if not np.all(np.isfinite(model.A)) or not np.all(np.isfinite(model.B)):
-            raise located_error(source, lines, ("robust", "params"),
-                                f"the scenario {val} gives a model with non-finite entries")
-        models.append(model)
-    return RobustSetup(names, nominal, values, models, rb.objective, rb.residual, rb.hold)
+    models = [_scenario_model(spec, lines, source, names, val) for val in values]
+    check_values: list[dict[str, float]] = []
+    if rb.residual is not None and rb.scenarios > 1:
+        # the residual between the scenarios: the refined grid's new points (its midpoints)
+        fine = [np.linspace(a[0], a[-1], 2 * len(a) - 1) for a in axes]
+        if np.prod([len(f) for f in fine]) <= 4 * len(points) + 50:
+            fg = np.meshgrid(*fine, indexing="ij")
+            odd = np.zeros(fg[0].shape, bool)
+            for d in range(len(axes)):
+                sl = [slice(None)] * len(axes)
+                sl[d] = slice(1, None, 2)
+                odd[tuple(sl)] = True
+            fpts = np.column_stack([g[odd].ravel() for g in fg])
+            check_values = [dict(zip(names, map(float, pt))) for pt in fpts]
+    check_models = [_scenario_model(spec, lines, source, names, val) for val in check_values]
+    return RobustSetup(names, nominal, values, models, check_values, check_models, rb.objective, rb.residual,
+                       rb.hold)
+
+
+def _scenario_model(spec: Spec, lines: dict, source: str, names: tuple[str, ...], val: dict[str, float]) -> LinearModel:
+    if isinstance(spec.model, CraneModel):
+        bad = [nm for nm in names if val[nm] <= 0 and nm != "damping"] + \
+              [nm for nm in names if val[nm] < 0 and nm == "damping"]
+        if bad:
+            raise located_error(source, lines, ("robust", "params", bad[0]),
+                                f"the range reaches {bad[0]} = {val[bad[0]]:g}, not a valid crane")
+    try:
+        model = build_model(spec, lines, source, val)
+    except SpecError as exc:
+        raise located_error(source, lines, ("robust", "params"),
+                            f"a scenario {val} gives an invalid model: {exc.message}") from None
+    if not np.all(np.isfinite(model.A)) or not np.all(np.isfinite(model.B)):
+        raise located_error(source, lines, ("robust", "params"),
+                            f"the scenario {val} gives a model with non-finite entries")
+    return model
 
 
 _UNION_TAGS = {"crane2d", "linear", "function-after[_names(), list[str]]", "fixed-weights", "auto-weights"}
