@@ -185,22 +185,33 @@ def _interval_sum(G: np.ndarray, n: int, nz: int) -> sp.csc_matrix:
     return sp.bmat([[Pzz, Pzw], [Pzw.T, Pww]], format="csc")
 
 
-def _factor_rows(G: np.ndarray, n: int, nz: int, size: int) -> sp.csr_matrix:
-    """``F`` with ``F'F = _interval_sum(G)`` (``G`` positive semidefinite)."""
+def _tracking_square(G: np.ndarray, c: np.ndarray, n: int, nz: int, size: int) -> tuple[sp.csr_matrix, np.ndarray, float]:
+    """``F, d, delta`` with ``1/2 v'Pv + c.v = 1/2 |F v - d|^2 - delta`` for ``P =
+    _interval_sum(G)`` (``G`` positive semidefinite, the tracking Gram): the cost as a sum
+    of squares, interval by interval (the linear term of each interval lies in the range of
+    its Gram: it is the reference against the same observable response)."""
     lam, U = np.linalg.eigh(0.5 * (G + G.T))
     keep = lam > 1e-13 * max(float(lam.max()), 1e-300)
     Fk = (np.sqrt(lam[keep])[:, None] * U[:, keep].T)  # (rank, ne)
+    Pinv = (U[:, keep] / np.sqrt(lam[keep])).T  # pinv(Fk')
     rank, ne = Fk.shape
     q = ne - nz
-    rows, cols, vals = [], [], []
     cz = np.arange(nz)
     cw = np.arange(q)
-    for k in range(n - 1):
-        cidx = np.r_[k * nz + cz, n * nz + k * q + cw]
-        rr = k * rank + np.repeat(np.arange(rank), ne)
-        rows.append(rr); cols.append(np.tile(cidx, rank)); vals.append(Fk.ravel())
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=((n - 1) * rank, size))
+    cidx = np.concatenate([np.column_stack([k * nz + cz[None, :].repeat(1, 0), n * nz + k * q + cw[None, :]])
+                           for k in range(n - 1)])  # (n - 1, ne)
+    rows = (np.arange(n - 1)[:, None] * rank + np.arange(rank)[None, :])  # (n - 1, rank)
+    R = np.repeat(rows[:, :, None], ne, axis=2).ravel()
+    Cc = np.repeat(cidx[:, None, :], rank, axis=1).ravel()
+    vals = np.broadcast_to(Fk, (n - 1, rank, ne)).ravel()
+    F = sp.csr_matrix((vals, (R, Cc)), shape=((n - 1) * rank, size))
+    ck = c[cidx]  # (n - 1, ne): each interval's linear term
+    D = -(ck @ Pinv.T)  # (n - 1, rank)
+    miss = ck + D @ Fk
+    if np.abs(miss).max() > 1e-8 * max(float(np.abs(ck).max()), 1e-300):
+        raise SolveError("robust (worst): the tracking cost is not a sum of squares to rounding "
+                         f"(relative {np.abs(miss).max() / max(float(np.abs(ck).max()), 1e-300):.2g})")
+    return F, D.ravel(), 0.5 * float(np.sum(D * D))
 
 
 def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, objective: str = "mean",
@@ -350,20 +361,18 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
         if len(gs) > 1:
             row = sp.csr_matrix((np.ones(len(taus)), (np.zeros(len(taus), int), taus)), shape=(1, NV))
             lin_blocks.append(row); lin_rhs.append(np.array([residual])); lin_scale.append(np.array([residual]))
+    kappa = max(qps[0].const, 1e-300)  # a cost scale: 1/2 int |xi|^2 (the cost of not moving)
     if objective == "worst":
         for s, qp in enumerate(qps[:n_obj]):
             G = interval_cost_gram(TrackingProblem(models[s], ref, (0.0,) * m, problem.support))
-            Fs = _factor_rows(G, n, nz, gsize)
-            Fm = _remap(Fs, None, maps[s], (Fs.shape[0], NV))
-            cvec = np.zeros(NV)
-            np.add.at(cvec, maps[s], qp.c)
-            # 1/2 |F v|^2 + c.v + const <= t  <=>  |(2 F v, 2a - 1)| <= 2a + 1, a = t - c.v - const
-            arow = sp.csr_matrix(-cvec)
-            arow = arow + sp.csr_matrix(([1.0], ([0], [NV - 1])), shape=(1, NV))
-            a_const = -qp.const
-            # s = b - A v = (2a + 1, sqrt(2) F v, 2a - 1) with a = arow.v + a_const
-            A = sp.vstack([-2 * arow, -np.sqrt(2.0) * Fm, -2 * arow]).tocsr()
-            bvec = np.r_[2 * a_const + 1, np.zeros(Fm.shape[0]), 2 * a_const - 1]
+            Fs, d, delta = _tracking_square(G, qp.c, n, nz, gsize)
+            Fm = _remap(Fs, None, maps[s], (Fs.shape[0], NV)) / np.sqrt(kappa)
+            # J_s = 1/2 |g|^2 + k0, g = (F v - d) / sqrt(kappa) scaled, k0 = const - delta;
+            # J_s <= t  <=>  1/2 |g|^2 <= a = (t - k0) / kappa  <=>  |(2 g, 2a - 1)| <= 2a + 1
+            k0 = (qp.const - delta) / kappa
+            et = sp.csr_matrix(([1.0 / kappa], ([0], [NV - 1])), shape=(1, NV))
+            A = sp.vstack([-2 * et, -2 * Fm, -2 * et]).tocsr()
+            bvec = np.r_[1.0 - 2 * k0, -2 * d / np.sqrt(kappa), -1.0 - 2 * k0]
             cones.append((A, bvec, 1.0))
     # ---- scaling: the nominal problem's natural sizes (states: the same for every scenario)
     s_nom = natural_sizes(problem, qp_nom)
@@ -374,10 +383,12 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
         S[NU + s * n * p:NU + (s + 1) * n * p] = np.tile(xs, n)
     if naux:
         S[NX:NX + naux] = residual
+    if nt:
+        S[NV - 1] = kappa
     Sd = sp.diags(S)
     Ps = (Sd @ P @ Sd).tocsc()
     if objective == "worst":
-        obj = 1.0
+        obj = max(float(abs(Ps).max()), kappa)
     else:
         obj = max(float(abs(Ps).max()), 1e-300)
     Aeq_s = (Aeq @ Sd).tocsr()
@@ -402,9 +413,12 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     settings.max_iter = max_iter
-    settings.tol_gap_abs = 1e-10
-    settings.tol_gap_rel = 1e-10
-    settings.tol_feas = 1e-10
+    tol = 1e-10 if objective == "mean" else 1e-8
+    settings.tol_gap_abs = tol
+    settings.tol_gap_rel = tol
+    settings.tol_feas = tol
+    if objective == "worst":  # the epigraph cones stall at the default regularisation
+        settings.static_regularization_constant = 1e-7
     solver = clarabel.DefaultSolver(sp.triu(Ps / obj).tocsc(), S * c / obj, sp.vstack(Ablocks).tocsc(),
                                     np.concatenate(b), ccones, settings)
     sol = solver.solve()
