@@ -314,12 +314,17 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
     # the dwells: the knots at or before the first waypoint's time, at or after the last's
     t0, t1 = float(ref.waypoint_times[0]), float(ref.waypoint_times[-1])
     dwell_knots = [np.nonzero(ref.t <= t0 + 1e-9 * dt)[0], np.nonzero(ref.t >= t1 - 1e-9 * dt)[0]]
+    # the hold bounds every interval that meets a dwell (the one straddling its end too) and its knots
+    tk = ref.t
+    i_first = np.nonzero(tk[:-1] < t0 - 1e-9 * dt)[0]
+    i_last = np.nonzero(tk[1:] > t1 + 1e-9 * dt)[0]
+    hold_sets = [(np.arange(i_first[-1] + 2) if len(i_first) else np.zeros(0, np.int64), i_first),
+                 (np.arange(i_last[0], n) if len(i_last) else np.zeros(0, np.int64), i_last)]
     if hold is not None:
         uspan = max(float(np.abs(rc0.uf - rc0.u0).max()), float(np.abs(ref.xi - ref.xi[0]).max()), 1e-300)
-        for knots, urest in ((dwell_knots[0], rc0.u0), (dwell_knots[1], rc0.uf)):
+        for (knots, ivals), urest in zip(hold_sets, (rc0.u0, rc0.uf)):
             if len(knots) == 0:
                 continue
-            ivals = knots[:-1]  # the intervals between those knots
             for j in range(q):
                 idx, _ = grid.order_index(0, j)
                 rows = [sp.csr_matrix((np.ones(len(knots)), (np.arange(len(knots)), idx[knots])),

@@ -40,7 +40,8 @@ from .located import format_loc, line_for, located_error
 from .schema import NAME_RE, REL_RE, AutoWeightsSpec, CraneModel, Spec, URScriptOptions, start_weights, stencil_support
 from .yamlio import load_yaml
 
-__all__ = ["CompiledSpec", "RobustSetup", "robust_setup", "build_model", "load_spec", "parse_spec", "compile_spec", "validate_export", "parse_memory_budget",
+__all__ = ["CompiledSpec", "RobustSetup", "robust_setup", "build_model",
+           "load_spec", "parse_spec", "compile_spec", "validate_export", "parse_memory_budget",
            "resolve_memory_budget", "estimate_memory"]
 
 _SIZE_RE = re.compile(r"^\s*([0-9]+(?:\.[0-9]*)?(?:[eE][-+]?[0-9]+)?)\s*([KMGT]i?B?|B)?\s*$", re.IGNORECASE)

@@ -17,7 +17,8 @@ from ..constants import DEFAULT_SUPPORT, DEFAULT_TAU_RANGE, EXPORT_FORMATS, MAX_
 from .located import Entry, NonNeg, Num, PerAxis, PosNum, Strict
 
 __all__ = ["Spec", "CraneModel", "CraneParams", "LinearModelSpec", "ReferenceSpec", "WeightsSpec",
-           "AutoWeightsSpec", "LimitsSpec", "RobustSpec", "REL_RE", "ExportSpec", "UnitsSpec", "FrameSpec", "TableOptions", "CamOptions",
+           "AutoWeightsSpec", "LimitsSpec", "RobustSpec",
+           "REL_RE", "ExportSpec", "UnitsSpec", "FrameSpec", "TableOptions", "CamOptions",
            "Ros2Options", "URScriptOptions", "NAME_RE", "IDENT_RE", "derivative_order", "stencil_support", "start_weights",
            "json_schema"]
 

@@ -1,0 +1,286 @@
+"""Robust programs (``robust:``, :mod:`gltrack.limits.robust`).
+
+Truth: an independent CVXPY model of the same QP (each scenario its own copy of the
+hard-limit QP's unknowns, the inputs tied by equalities, the crane's residual written with
+the pendulum's sway amplitude, not the modal code); the nominal program (one scenario at
+the nominal value is the hard-limit program without limits, and the GLS program to its
+discretisation error); ODE integration of the written setpoints on perturbed models
+(:func:`gltrack.verify.simulate.simulate_linear`) for the paper-crane target of issue 15.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+from gltrack.core.hermite import SetpointPath
+from gltrack.core.model import LinearModel, crane2d
+from gltrack.errors import IllPosedError, SpecError
+from gltrack.gls.driver import solve_accepted
+from gltrack.gls.problem import TrackingProblem
+from gltrack.limits.checks import LimitSet, limit_set
+from gltrack.limits.hard import build_qp, solve_hard
+from gltrack.limits.robust import free_residual, residual_bound, residual_groups, solve_robust
+from gltrack.spec.build import compile_spec, load_spec, parse_spec, robust_setup
+from gltrack.verify.simulate import simulate_linear
+from support.cli import invoke
+from support.limits import PAPER_MODEL, PAPER_REF
+from support.paper import ROOT
+from support.systems import random_stable_system
+
+ROBUST = "robust:\n  params: {length: ['-20%', '+20%']}\n  residual: 0.005\n"
+WEIGHTS = "weights: {mu1: 0.5e-3, mu2: 0.5e-3}\n"
+LIMITS = "limits: {velocity: 1.0, acceleration: 8.0}\n"
+
+
+def _spec(robust: str = ROBUST, dt: float = 0.01, limits: str = LIMITS, weights: str = WEIGHTS):
+    text = f"name: rb\n{PAPER_MODEL}{PAPER_REF.replace('dt: 0.01', f'dt: {dt}')}{weights}{limits}{robust}"
+    spec, lines = parse_spec(text, "rb.yaml")
+    return spec, lines, compile_spec(spec, lines, "rb.yaml"), robust_setup(spec, lines, "rb.yaml")
+
+
+# --------------------------------------------------------------------------- the spec
+
+
+@pytest.mark.parametrize("block, where, words", [
+    ("robust:\n  params: {rope: [-20%, +20%]}\n", "robust.params.rope", "unknown model parameter"),
+    ("robust:\n  params: {length: [-20%, 'x%']}\n", "robust.params", "neither a number nor a percentage"),
+    ("robust:\n  params: {length: [1.5, 1.0]}\n", "robust.params.length", "lo <= hi"),
+    ("robust:\n  params: {length: [-120%, 0%]}\n", "robust.params.length", "not a valid crane"),
+    ("robust:\n  params: {length: [-20%, 20%]}\n  objective: max\n", "robust.objective", "must be one of"),
+    ("robust:\n  params: {length: [-20%, 20%]}\n  residual: -1\n", "robust.residual", "must be >"),
+    ("robust:\n  params: {length: [-20%, 20%]}\n  scenarios: 0\n", "robust.scenarios", "must be >="),
+    ("robust:\n  params: {length: [-20%, 20%]}\n  sceanrios: 3\n", "robust.sceanrios", "did you mean 'scenarios'"),
+])
+def test_robust_block_errors_are_located(tmp_path, block, where, words):
+    path = tmp_path / "bad.yaml"
+    path.write_text(f"name: bad\n{PAPER_MODEL}{PAPER_REF}{WEIGHTS}{block}")
+    with pytest.raises(SpecError) as exc:
+        load_spec(path)
+    msg = str(exc.value)
+    assert where in msg and words in msg and "\n" not in msg, msg
+    assert msg.startswith(f"{path}:") and msg.split(":")[1].isdigit(), msg  # file:line: key: message
+
+
+def test_robust_needs_fixed_weights(tmp_path):
+    path = tmp_path / "auto.yaml"
+    path.write_text(f"name: auto\n{PAPER_MODEL}{PAPER_REF}weights: auto\n{LIMITS}{ROBUST}")
+    with pytest.raises(SpecError, match="robust.*fixed weights"):
+        load_spec(path)
+
+
+def test_relative_and_absolute_ranges_and_grid():
+    _, _, _, rb = _spec("robust:\n  params: {length: ['-20%', '+20%'], mass: [0.3, 0.5]}\n  scenarios: 3\n")
+    assert rb.names == ("length", "mass")
+    assert len(rb.values) == 9 and len(rb.check_values) == 0  # no residual: no points between
+    lengths = sorted({v["length"] for v in rb.values})
+    assert np.allclose(lengths, [1.316 * 0.8, 1.316, 1.316 * 1.2])
+    assert sorted({v["mass"] for v in rb.values}) == [0.3, 0.4, 0.5]
+    assert {md.params["length"] for md in rb.models} == set(lengths)
+    _, _, _, rb = _spec()
+    assert len(rb.values) == 5 and len(rb.check_values) == 4  # residual: also the 4 midpoints
+
+
+def test_linear_model_params_are_re_evaluated():
+    text = ("name: lin\nmodel:\n  type: linear\n  params: {k: 4.0}\n  states: [x, v]\n  inputs: [u]\n"
+            "  A: [[0, 1], ['-k', -0.4]]\n  B: [[0], ['k']]\n  outputs: [x]\n"
+            "reference:\n  dt: 0.02\n  dwell: [1.0, 1.0]\n  waypoints: [[0], [0.5]]\n  speeds: 0.5\n"
+            "weights: {mu1: 0.01, mu2: 0.01}\nrobust:\n  params: {k: [-25%, +25%]}\n  scenarios: 3\n"
+            "  residual: 0.002\n")
+    spec, lines = parse_spec(text, "lin.yaml")
+    prob = compile_spec(spec, lines, "lin.yaml")
+    rb = robust_setup(spec, lines, "lin.yaml")
+    assert [md.A[1, 0] for md in rb.models] == [-3.0, -4.0, -5.0]
+    assert [md.B[1, 0] for md in rb.models] == [3.0, 4.0, 5.0]
+    res = solve_robust(prob, rb.models, LimitSet(prob.model.inputs), residual=rb.residual, values=rb.values,
+                       check_models=rb.check_models, check_values=rb.check_values)
+    for sc in res.scenarios + res.info["residual_checks"]:
+        assert sc["residual"] <= 0.002 * (1 + 1e-5)
+        assert sc["residual_bound"] <= 0.002 * (1 + 1e-5)
+
+
+# --------------------------------------------------------------------------- the residual bound
+
+
+def test_crane_residual_bound_is_the_sway_amplitude():
+    md = crane2d(1.3, 0.4)
+    w = np.sqrt(9.81 / 1.3)
+    e = np.array([0.003, -0.01, 0.002, 0.004])  # load offsets and velocities (trolley at rest)
+    amp = np.hypot(np.hypot(e[0], e[1] / w), np.hypot(e[2], e[3] / w))
+    assert residual_bound(residual_groups(md), e) == pytest.approx(amp, rel=1e-12)
+    one = np.array([0.003, -0.01, 0.0, 0.0])  # one axis: the bound is the exact largest distance
+    assert free_residual(md, one) == pytest.approx(residual_bound(residual_groups(md), one), rel=1e-5)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_residual_bound_holds_for_random_stable_models(seed):
+    A, B, C = random_stable_system(seed, 4, 2)
+    md = LinearModel(A, B, C, ("a", "b", "c", "d"), ("u1", "u2"), ("y1", "y2"))
+    e = np.random.default_rng(seed).normal(size=4)
+    bound = residual_bound(residual_groups(md), e)
+    assert free_residual(md, e) <= bound * (1 + 1e-9)
+    assert np.linalg.norm(C @ e) <= bound * (1 + 1e-9)
+
+
+def test_residual_refused_for_a_drifting_model():
+    md = LinearModel(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]]),
+                     ("x", "v"), ("u",), ("x",))
+    with pytest.raises(IllPosedError, match="defective"):
+        residual_groups(md)
+
+
+# --------------------------------------------------------------------------- nominal property
+
+
+def test_one_scenario_at_the_nominal_value_is_the_nominal_program():
+    spec, lines, prob, rb = _spec("robust:\n  params: {length: [0%, 0%]}\n  scenarios: 1\n", dt=0.01, limits="")
+    res = solve_robust(prob, rb.models, LimitSet(prob.model.inputs), values=rb.values)
+    hard = solve_hard(prob, LimitSet(prob.model.inputs))  # the hard-limit program, no limit active
+    scale = np.abs(hard.solution.u).max()
+    assert np.abs(res.solution.u - hard.solution.u).max() <= 1e-7 * scale
+    assert np.abs(res.solution.du[2] - hard.solution.du[2]).max() <= 1e-6 * np.abs(hard.solution.du[2]).max()
+    gls = solve_accepted(prob, "sparse")  # the GLS program: to its discretisation error at 10 ms
+    assert np.abs(res.solution.u - gls.u).max() <= 1e-6
+    assert res.scenarios[0]["rms_error"] == pytest.approx(res.nominal["rms_error"], rel=1e-9)
+
+
+# --------------------------------------------------------------------------- independent CVXPY model
+
+
+def _cvxpy_robust(prob, models, lset, residual, objective="mean"):
+    cp = pytest.importorskip("cvxpy")
+    ref = prob.reference
+    n = ref.n
+    qps = [build_qp(TrackingProblem(md, ref, prob.mus, prob.support), lset) for md in models]
+    g = qps[0].grid
+    p, nz = g.p, g.nz
+    state = np.zeros(g.size, bool)
+    state[(np.arange(n)[:, None] * nz + np.arange(p)).ravel()] = True
+    vs = [cp.Variable(g.size) for _ in models]
+    cons = []
+    costs = []
+    for s, (qp, v) in enumerate(zip(qps, vs)):
+        A = qp.Aeq.toarray()
+        rows = []
+        for i in range(A.shape[0]):
+            j = int(np.nonzero(A[i])[0][0]) if i >= qp.dyn_rows else -1
+            last_state = i >= qp.dyn_rows and state[j] and j >= (n - 1) * nz
+            if not (residual is not None and last_state):
+                rows.append(i)
+        cons.append(qp.Aeq[rows] @ v == qp.beq[rows])
+        if s:
+            cons.append(v[~state] == vs[0][~state])  # one input for all
+        L = models[s].params["length"]
+        w = np.sqrt(models[s].params["gravity"] / L)
+        x_end = v[(n - 1) * nz + np.arange(p)]
+        xf = np.zeros(p)
+        xf[[0, 2]] = ref.xi[-1]
+        if residual is not None:  # sway amplitudes of both axes: |(ex, evx / w, ey, evy / w)| <= residual
+            cons.append(cp.norm(cp.multiply(np.array([1, 1 / w, 1, 1 / w]), x_end - xf)) <= residual)
+        Psym = 0.5 * (qp.P + qp.P.T)
+        costs.append(0.5 * cp.quad_form(v, cp.psd_wrap(Psym)) + qp.c @ v + qp.const)
+    if qps[0].Ain.shape[0]:
+        cons.append(qps[0].Ain @ vs[0] <= qps[0].bin)
+    problem = cp.Problem(cp.Minimize(sum(costs) / len(models)), cons)
+    problem.solve(solver="CLARABEL", tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11, max_iter=400)
+    assert problem.status in ("optimal", "optimal_inaccurate"), problem.status
+    return problem.value, np.asarray(vs[0].value)
+
+
+def test_against_an_independent_cvxpy_model():
+    spec, lines, prob, rb = _spec("robust:\n  params: {length: ['-20%', '+20%']}\n  scenarios: 3\n"
+                                  "  residual: 0.005\n", dt=0.05)
+    lset = limit_set(spec.limits, prob.model.inputs)
+    res = solve_robust(prob, rb.models, lset, residual=rb.residual, values=rb.values)  # no midpoints here
+    value, v0 = _cvxpy_robust(prob, rb.models, lset, rb.residual)
+    assert res.objective == pytest.approx(value, rel=1e-6)  # measured 8e-8
+    qp = build_qp(prob, lset)
+    u_cvx = v0.reshape(-1)[:qp.grid.n * qp.grid.nz].reshape(qp.grid.n, qp.grid.nz)[:, qp.grid.p:qp.grid.p + 2]
+    # the cost is flat to 1e-8 along some input directions (small weights): measured 2.7e-4 relative
+    assert np.abs(res.solution.u - u_cvx).max() <= 1e-3 * np.abs(u_cvx).max()
+    for sc in res.scenarios:
+        assert sc["residual_bound"] <= 0.005 * (1 + 1e-6)
+
+
+# --------------------------------------------------------------------------- hold and the paper target
+
+
+def _simulate(prob, sol, length):
+    ref = prob.reference
+    md = crane2d(length, 0.419)
+    x0 = np.zeros(4)
+    x0[[0, 2]] = ref.xi[0]
+    sim = simulate_linear(md, SetpointPath(ref.dt, sol.du[0], sol.du[1], sol.du[2]), x0, sol.t)
+    xf = np.zeros(4)
+    xf[[0, 2]] = ref.xi[-1]
+    rms = float(np.sqrt(np.mean(np.sum((sim.y - ref.xi) ** 2, axis=1))))
+    return rms, free_residual(md, sim.x[-1] - xf)
+
+
+def test_hold_bounds_the_input_during_the_dwells():
+    spec, lines, prob, rb = _spec(ROBUST + "  hold: 0.01\n", dt=0.02)
+    res = solve_robust(prob, rb.models, limit_set(spec.limits, prob.model.inputs), residual=rb.residual,
+                       hold=rb.hold, values=rb.values, check_models=rb.check_models)
+    ref = prob.reference
+    path = SetpointPath(ref.dt, res.solution.du[0], res.solution.du[1], res.solution.du[2])
+    t0, t1 = ref.waypoint_times[0], ref.waypoint_times[-1]
+    for a, b, y in ((0.0, t0, ref.xi[0]), (t1, ref.t[-1], ref.xi[-1])):
+        tt = np.linspace(a, b, 2001)  # the played signal between the samples too
+        assert np.abs(path.sample(tt)[0] - y).max() <= 0.01 * (1 + 1e-6)
+    assert res.info["dwell_excursion"] <= 0.01 * (1 + 1e-6)
+
+
+@pytest.mark.slow
+def test_paper_crane_target_of_issue_15(tmp_path):
+    """±20 % rope length, residual 5 mm: worst residual over 13 lengths on the linear model
+    within the bound (ZVD: 4.86 mm), nominal rms <= 26 mm, the limits met, compile <= 10x."""
+    spec_path = ROOT / "specs" / "paper-crane-robust.yaml"
+    nominal = load_spec(ROOT / "specs" / "paper-crane.yaml")
+    robust = load_spec(spec_path)
+    from gltrack.compile.compiler import compile_problem  # the layer above limits: only here
+
+    times = {}
+    results = {}
+    for name, c in (("nominal", nominal), ("robust", robust)):
+        best = np.inf
+        for _ in range(2):
+            t = time.perf_counter()
+            results[name] = compile_problem(c)
+            best = min(best, time.perf_counter() - t)
+        times[name] = best
+    res = results["robust"]
+    prob = robust.problem
+    assert res.ok  # every limit of paper-crane.yaml met
+    L0 = prob.model.params["length"]
+    figs = [_simulate(prob, res.solution, L0 * f) for f in np.linspace(0.8, 1.2, 13)]
+    worst = max(r for _, r in figs)
+    rms = figs[6][0]
+    assert worst <= 0.005 * (1 + 1e-4), worst
+    assert worst <= 4.93e-3  # ZVD's 4.86 mm to 1.5 %
+    assert rms <= 0.026, rms
+    assert times["robust"] <= 10 * times["nominal"], times
+    rep = res.report["robust"]
+    assert rep["worst_residual"] <= 0.005 * (1 + 1e-4)
+    assert len(rep["scenarios"]) == 5 and rep["objective"] == "mean"
+    assert rep["nominal"]["rms_error"] == pytest.approx(rms, rel=1e-3)
+
+
+def test_report_json_has_the_robust_block(tmp_path):
+    spec = tmp_path / "rb.yaml"
+    text = f"name: rb\n{PAPER_MODEL}{PAPER_REF.replace('dt: 0.01', 'dt: 0.02')}{WEIGHTS}{LIMITS}{ROBUST}"
+    spec.write_text(text)
+    code, out, err = invoke("compile", spec, "-o", tmp_path / "out")
+    assert code == 0, err
+    rep = json.loads((tmp_path / "out" / "rb" / "report.json").read_text())
+    rb = rep["robust"]
+    assert rb["objective"] == "mean" and rb["scenario_count"] == 5 and rb["residual_limit"] == 0.005
+    assert {"rms_error", "max_error", "residual", "residual_bound", "dwell_excursion"} <= set(rb["nominal"])
+    for sc in rb["scenarios"]:
+        assert {"params", "rms_error", "max_error", "residual", "tracking_cost"} <= set(sc)
+        assert sc["residual"] <= 0.005 * (1 + 1e-5)
+    assert len(rb["residual_checks"]) == 4
+    assert rb["worst_residual"] == max(s["residual"] for s in rb["scenarios"] + rb["residual_checks"])
+    assert rep["ok"] is True
