@@ -1,3 +1,7 @@
+# The paper's case (paper-crane.yaml) made robust to the rope length (issue 15): one input for
+# rope lengths 0.8-1.2 of nominal, every scenario's residual sway after the end bounded by
+# 5 mm (on the linear model; the bound is also imposed between neighbouring scenarios).
+# The limits are enforced (a robust program always enforces the limits it is given).
 name: paper-crane-robust
 model:
   type: crane2d
@@ -10,6 +14,7 @@ reference:
 weights: {mu1: 0.5e-3, mu2: 0.5e-3}
 limits: {velocity: 1.0, acceleration: 8.0}
 robust:
-  params: {length: ["-20%", "+20%"]}
-  scenarios: 5
-  residual: 0.005
+  params: {length: [-20%, +20%]}   # relative to the nominal 1.316 m (or absolute: [1.05, 1.58])
+  scenarios: 5                     # lengths spread evenly over the range
+  objective: mean                  # of the scenarios' tracking costs (or worst)
+  residual: 0.005                  # m: the load's largest distance from the last waypoint after the end

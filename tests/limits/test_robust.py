@@ -15,7 +15,12 @@ import time
 
 import numpy as np
 import pytest
+from support.cli import invoke
+from support.limits import PAPER_MODEL, PAPER_REF
+from support.paper import ROOT
+from support.systems import random_stable_system
 
+from gltrack.compile.compiler import compile_problem
 from gltrack.core.hermite import SetpointPath
 from gltrack.core.model import LinearModel, crane2d
 from gltrack.errors import IllPosedError, SpecError
@@ -26,10 +31,6 @@ from gltrack.limits.hard import build_qp, solve_hard
 from gltrack.limits.robust import free_residual, residual_bound, residual_groups, solve_robust
 from gltrack.spec.build import compile_spec, load_spec, parse_spec, robust_setup
 from gltrack.verify.simulate import simulate_linear
-from support.cli import invoke
-from support.limits import PAPER_MODEL, PAPER_REF
-from support.paper import ROOT
-from support.systems import random_stable_system
 
 ROBUST = "robust:\n  params: {length: ['-20%', '+20%']}\n  residual: 0.005\n"
 WEIGHTS = "weights: {mu1: 0.5e-3, mu2: 0.5e-3}\n"
@@ -240,8 +241,6 @@ def test_paper_crane_target_of_issue_15(tmp_path):
     spec_path = ROOT / "specs" / "paper-crane-robust.yaml"
     nominal = load_spec(ROOT / "specs" / "paper-crane.yaml")
     robust = load_spec(spec_path)
-    from gltrack.compile.compiler import compile_problem  # the layer above limits: only here
-
     times = {}
     results = {}
     for name, c in (("nominal", nominal), ("robust", robust)):
