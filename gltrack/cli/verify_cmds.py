@@ -109,7 +109,8 @@ def _print_verify(result) -> None:
         row("GLS", s, m, "[green]OK[/green]" if m["ok"] else "[red]FAIL[/red]")
     for k, b in doc.get("baselines", {}).items():
         for s, m in b["simulators"].items():
-            row(f"{k.upper()} (+{b['shaper']['delay_s']:.3g} s)", s, m, "(baseline)")
+            label = "nominal GLS" if k == "nominal" else f"{k.upper()} (+{b['shaper']['delay_s']:.3g} s)"
+            row(label, s, m, "(baseline)")
     con = _console()
     con.print(t)
     for sw in doc.get("sweeps", []):

@@ -20,6 +20,7 @@ setpoints on perturbed models.  Pure computation here; files and plots are assem
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
@@ -27,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._version import __version__
+from ..compile.compiler import compile_problem
 from ..constants import SIMULATORS
 from ..core.diffmat import differentiation_matrix
 from ..core.hermite import INTERPOLATIONS, SetpointPath
@@ -299,6 +301,8 @@ def verify_output(out: CompiledOutput, opts: VerifyOptions | None = None) -> Ver
                                            f"as the trolley command); this model has type {model.kind!r}")
             continue
         baselines[kind] = _baseline(out, kind, opts, sims, waypoints)
+    if out.compiled.spec.robust is not None:  # a robust program: the nominal one beside it
+        baselines = {"nominal": _nominal_program(out, opts, sims, waypoints, t_sim, ref), **baselines}
 
     sweeps = [_sweep(out, sw, opts, path, gls, baselines, waypoints) for sw in opts.sweeps]
     doc = _document(out, opts, gls, baselines, sweeps, skipped)
@@ -332,6 +336,27 @@ def _baseline(out: CompiledOutput, kind: str, opts: VerifyOptions, sims: list[st
     limits = limit_checks(t, du, limit_set(out.compiled.spec.limits, model.inputs), ("velocity", "acceleration"))
     rs.extra = {"shaper": shaper.as_dict(), "duration": float(t[-1]),
                 "limits": [c.as_dict() for c in limits], "within_limits": all(c.ok for c in limits)}
+    return rs
+
+
+def _nominal_program(out: CompiledOutput, opts: VerifyOptions, sims: list[str], waypoints: np.ndarray,
+                     t_sim: np.ndarray, ref: np.ndarray) -> RunSet:
+    """The program the spec gives without its ``robust:`` block (compiled again, in memory),
+    run like a baseline: the comparison a robust program is judged by."""
+    nominal = compile_problem(dataclasses.replace(out.compiled, robust=None))
+    sol = nominal.solution
+    path = SetpointPath(out.dt, sol.du[0], sol.du[1], sol.du[2], opts.interp)
+    pred = _held(sol.x @ out.model.C.T, len(t_sim))
+    rs = RunSet("nominal", path, out.t, t_sim, ref, pred)
+    x0 = out.states[0]
+    for s in sims:
+        res = _simulate(s, out.model, path, t_sim, x0)
+        rs.sims[s] = res
+        rs.metrics[s] = motion_metrics(t_sim, res.y, ref, pred, res.tilt_deg, float(out.t[-1]), waypoints,
+                                       opts.tilt_bound, out.ref[-1])
+    rs.extra = {"shaper": {"kind": "nominal", "delay_s": 0.0, "note": "the spec's program without robust:"},
+                "duration": float(out.t[-1]), "limits": [c.as_dict() for c in nominal.limits],
+                "within_limits": all(c.ok for c in nominal.limits)}
     return rs
 
 
