@@ -185,8 +185,12 @@ def _cvxpy_robust(prob, models, lset, residual, objective="mean"):
         costs.append(0.5 * cp.quad_form(v, cp.psd_wrap(Psym)) + qp.c @ v + qp.const)
     if qps[0].Ain.shape[0]:
         cons.append(qps[0].Ain @ vs[0] <= qps[0].bin)
-    problem = cp.Problem(cp.Minimize(sum(costs) / len(models)), cons)
-    problem.solve(solver="CLARABEL", tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11, max_iter=400)
+    # worst: the penalty is the same in every scenario (one input), so max_s (J_s + J_pen) = J_pen + max_s J_s
+    goal = sum(costs) / len(models) if objective == "mean" else cp.maximum(*costs)
+    problem = cp.Problem(cp.Minimize(goal), cons)
+    tol = 1e-11 if objective == "mean" else 1e-8  # the epigraph form stalls at 1e-11
+    extra = {} if objective == "mean" else {"static_regularization_constant": 1e-7}
+    problem.solve(solver="CLARABEL", tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol, max_iter=400, **extra)
     assert problem.status in ("optimal", "optimal_inaccurate"), problem.status
     return problem.value, np.asarray(vs[0].value)
 
@@ -204,6 +208,25 @@ def test_against_an_independent_cvxpy_model():
     assert np.abs(res.solution.u - u_cvx).max() <= 1e-3 * np.abs(u_cvx).max()
     for sc in res.scenarios:
         assert sc["residual_bound"] <= 0.005 * (1 + 1e-6)
+
+
+def test_worst_objective_against_the_cvxpy_model():
+    spec, lines, prob, rb = _spec("robust:\n  params: {length: ['-20%', '+20%']}\n  scenarios: 3\n"
+                                  "  objective: worst\n  residual: 0.005\n", dt=0.05)
+    lset = limit_set(spec.limits, prob.model.inputs)
+    worst = solve_robust(prob, rb.models, lset, objective="worst", residual=rb.residual, values=rb.values)
+    mean = solve_robust(prob, rb.models, lset, objective="mean", residual=rb.residual, values=rb.values)
+    value, _ = _cvxpy_robust(prob, rb.models, lset, rb.residual, objective="worst")
+    # CVXPY's epigraph solve stops short (Clarabel through CVXPY reaches only 6 % above): its
+    # point is feasible for the same problem, so it bounds the optimum from above
+    assert worst.objective <= value * (1 + 1e-6)
+    assert worst.vector[-1] == pytest.approx(worst.info["worst_tracking_cost"], rel=1e-6)  # the epigraph is tight
+    for sc in worst.scenarios:  # feasible: the residual of the written input, by ODE integration
+        _, resid = _simulate(prob, worst.solution, sc["params"]["length"])
+        assert resid <= 0.005 * (1 + 1e-3)
+    # each program is optimal for its own objective
+    assert worst.info["worst_tracking_cost"] <= mean.info["worst_tracking_cost"] * (1 + 1e-6)
+    assert mean.info["mean_tracking_cost"] <= worst.info["mean_tracking_cost"] * (1 + 1e-6)
 
 
 # --------------------------------------------------------------------------- hold and the paper target
