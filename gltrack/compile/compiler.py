@@ -61,7 +61,7 @@ def _compile(compiled: CompiledSpec, progress: Callable[[str], None]) -> Compile
     want = compiled.spec.error_estimate
     if want is None:  # default: on, except for long programs (the second solve doubles the time)
         want = problem.reference.n <= ERROR_ESTIMATE_MAX_N
-    if want and "hard" not in extra:
+    if want and "hard" not in extra and "robust" not in extra:
         progress("error estimate")
         support = problem.support
         problem, sol = accept_discretisation(problem, sol, compiled.solver)
