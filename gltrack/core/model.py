@@ -6,16 +6,20 @@ Pure math: arrays in, arrays out.  Shapes: ``A (p, p)``, ``B (p, q)``, ``C (r, p
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..constants import LAMBDA_DT_MAX
 from ..errors import IllPosedError
+from .hoist import HoistPlan
 
 __all__ = [
     "LinearModel",
     "crane2d",
+    "crane3d",
+    "model_matrices",
     "augmented_system",
     "AugmentedLayout",
     "rest_state",
@@ -36,6 +40,14 @@ class LinearModel:
     outputs: tuple[str, ...]
     kind: str = "linear"
     params: dict[str, float] = field(default_factory=dict)
+    #: a linear time-varying model: ``t (n,) -> (A (n, p, p), B (n, p, q))``; ``A, B`` above
+    #: are then its nominal (fastest) matrices, used for rank and grid decisions only
+    schedule: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = field(
+        default=None, compare=False, repr=False)
+
+    @property
+    def time_varying(self) -> bool:
+        return self.schedule is not None
 
     @property
     def p(self) -> int:
@@ -60,6 +72,50 @@ def crane2d(length: float, mass: float, damping: float = 0.0, gravity: float = 9
     C = np.array([[1, 0, 0, 0], [0, 0, 1, 0]], dtype=float)
     params = {"length": length, "mass": mass, "damping": damping, "gravity": gravity}
     return LinearModel(A, B, C, ("xL", "vxL", "yL", "vyL"), ("xT", "yT"), ("xL", "yL"), "crane2d", params)
+
+
+def model_matrices(model: LinearModel, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``A (n, p, p)`` and ``B (n, p, q)`` at the times ``t`` (constant for an LTI model)."""
+    t = np.asarray(t, dtype=float)
+    if model.schedule is None:
+        n = len(t)
+        return (np.broadcast_to(model.A, (n,) + model.A.shape),
+                np.broadcast_to(model.B, (n,) + model.B.shape))
+    return model.schedule(t)
+
+
+def crane3d(plan: HoistPlan, horizon: float, height: float, mass: float, damping: float = 0.0,
+            gravity: float = 9.81) -> LinearModel:
+    """The horizontal motion of a crane hoisting while it travels: the load (xL, yL) on a rope
+    of length ``l(t)`` (the hoist plan) below the trolley (xT, yT), small-angle linearisation
+    of the spherical pendulum with a varying length,
+
+        xL'' = ((g - l''(t)) / l(t)) (xT - xL) - (d/m) xL',   the same for y.
+
+    (The Coriolis-like term ``-2 l' theta'`` of the varying rope is of the order of the
+    damping the rope's own mass adds and is left out, as in the issue's reference model.)
+    A linear time-varying model: ``schedule`` gives ``A(t), B(t)``; the nominal ``A, B`` are
+    those of the shortest rope (the fastest pendulum)."""
+    d = damping / mass
+
+    def matrices(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lv, _, la = plan.derivatives(np.asarray(t, dtype=float), 3)
+        w2 = (gravity - la) / lv
+        n = len(w2)
+        A = np.zeros((n, 4, 4))
+        B = np.zeros((n, 4, 2))
+        A[:, 0, 1] = A[:, 2, 3] = 1.0
+        A[:, 1, 0] = A[:, 3, 2] = -w2
+        A[:, 1, 1] = A[:, 3, 3] = -d
+        B[:, 1, 0] = B[:, 3, 1] = w2
+        return A, B
+
+    An, _ = matrices(np.linspace(0.0, horizon, 2001))
+    w2max = float(-An[:, 1, 0].min())
+    base = crane2d(gravity / max(w2max, 1e-300), mass, damping, gravity)
+    params = {"height": height, "mass": mass, "damping": damping, "gravity": gravity}
+    return LinearModel(base.A, base.B, base.C, base.states, ("xT", "yT"), ("xL", "yL"), "crane3d",
+                       params, matrices)
 
 
 @dataclass(frozen=True)

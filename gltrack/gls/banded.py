@@ -14,7 +14,9 @@ sample, so with the centred stencil (``half = support // 2`` samples either side
 has lower and upper bandwidth ``bw = half * w``.  Only the first and last ``half`` samples
 (one-sided stencils, and the boundary conditions placed at the samples of the rows they
 replace) reach ``2 bw`` away.  The interior rows are the same for every sample (LTI model,
-uniform grid), so the band is built by tiling one ``w``-row template.
+uniform grid), so the band is built by tiling one ``w``-row template.  A linear time-varying
+model (``model.time_varying``) has one ``w``-row band per sample instead (``rows``), copied
+into each chunk's band; the LTI path never builds it.
 
 Factorisation.  LAPACK's banded LU with partial pivoting (``dgbtrf``), applied to the band
 in chunks of samples: a chunk holds the ``bw`` rows left over by the previous chunk and the
@@ -44,6 +46,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from ..constants import BANDED_STORE_ENV
+from ..core.model import model_matrices
 from ..errors import IllPosedError, SolveError
 from .discretise import input_equation_coeffs, kink_corrections, rest_conditions, stencil_tables
 from .problem import TrackingProblem
@@ -86,6 +89,10 @@ class BandedSystem:
     special: dict[int, np.ndarray]
     f: np.ndarray  # (n w,) scaled right-hand side, row positions
     col_scale: np.ndarray  # (w,) per signal
+    #: time-varying model: the scaled row band of every sample, ``(n w, 2 bw + 1)``, and its
+    #: window form ``(n, w, support w)`` (rows of special samples are overridden by ``special``)
+    rows: np.ndarray | None = None
+    windows: np.ndarray | None = None
 
     def has_special(self, lo: int, hi: int) -> bool:
         """Whether any row at positions ``lo .. hi-1`` belongs to a special sample."""
@@ -109,7 +116,16 @@ class BandedSystem:
             out = np.empty((L, ncol), order="F")
         ab = out
         abT = ab.T  # (ncol, L), C order
-        abT.reshape(ncol // w, w, L)[:] = tile[None]
+        if self.rows is None:
+            abT.reshape(ncol // w, w, L)[:] = tile[None]
+        else:  # per-sample rows: ab[kl + ku - o, j] = rows[a + j - o, bw + o]
+            N = self.n * w
+            jj = np.arange(ncol)
+            abT[:] = 0.0
+            for o in offs:
+                gi = a + jj - o
+                ok = (gi >= 0) & (gi < N)
+                abT[ok, kl + ku - o] = self.rows[gi[ok], bw + o]
         # rows outside local [npend, m): clear their interior entries
         for o in offs:
             r = kl + ku - o
@@ -131,6 +147,8 @@ class BandedSystem:
     def norm_inf(self) -> float:
         """``max_i sum_j |K_ij|``."""
         rows = [np.abs(self.interior).sum(axis=1).max()]
+        if self.rows is not None:
+            rows.append(np.abs(self.rows).sum(axis=1).max())
         rows += [np.abs(b).sum(axis=1).max() for b in self.special.values()]
         return float(max(rows))
 
@@ -143,7 +161,11 @@ class BandedSystem:
         if absolute:
             y = np.abs(y)
         win = np.lib.stride_tricks.sliding_window_view(y, S * w)[::w]
-        out[half:n - half] = win @ (np.abs(self.window) if absolute else self.window).T
+        if self.windows is None:
+            out[half:n - half] = win @ (np.abs(self.window) if absolute else self.window).T
+        else:
+            wv = self.windows[half:n - half]
+            out[half:n - half] = np.einsum("kc,krc->kr", win, np.abs(wv) if absolute else wv)
         for k, blk in self.special.items():
             P = np.arange(k * w, (k + 1) * w)
             cols = P[:, None] + np.arange(-2 * self.bw, 2 * self.bw + 1)[None, :]
@@ -193,8 +215,9 @@ def _row_blocks(problem: TrackingProblem):
     sgn = (-1) ** m
     tables = stencil_tables(S, dt, m)
     CtC = C.T @ C
+    At, Bt = model_matrices(model, ref.t) if model.time_varying else (None, None)
 
-    def block(k: int | None) -> np.ndarray:
+    def block(k: int | None, A=A, B=B) -> np.ndarray:
         st = half if k is None else min(max(k - half, 0), n - S)
         kk = half if k is None else k
         pos = kk - st if k is not None else half
@@ -226,10 +249,18 @@ def _row_blocks(problem: TrackingProblem):
     x0, u0, xf, uf = rc.x0, rc.u0, rc.xf, rc.uf
     specials = sorted(set(range(0, half + 1)) | set(range(n - 1 - half, n)))
     blocks: dict = {None: block(None)}
+    if At is not None:  # every sample's interior rows: the template without A, B, plus A(t_k), B(t_k)
+        base = block(None, np.zeros_like(A), np.zeros_like(B))
+        bv = np.broadcast_to(base, (n,) + base.shape).copy()
+        bv[:, :p, half, :p] -= At
+        bv[:, :p, half, 2 * p:] -= Bt
+        bv[:, p:2 * p, half, p:2 * p] += np.transpose(At, (0, 2, 1))
+        bv[:, 2 * p:, half, p:2 * p] += sgn * np.transpose(Bt, (0, 2, 1))
+        blocks["varying"] = bv
     is_bc: dict[int, np.ndarray] = {}
     rhs_fix: dict[tuple[int, int], float] = {}
     for k in specials:
-        blk = block(k)
+        blk = block(k) if At is None else block(k, At[k], Bt[k])
         bc = np.zeros(w, dtype=bool)
         st = min(max(k - half, 0), n - S)
         pos = k - st
@@ -274,11 +305,16 @@ def banded_system(problem: TrackingProblem) -> BandedSystem:
         raise IllPosedError(f"support {S} is too short for derivative order {2 * problem.m} "
                             f"(needs support >= {2 * problem.m + 1})")
     blocks, is_bc, rhs_fix, _ = _row_blocks(problem)
+    varying = blocks.pop("varying", None)
     specials = [k for k in blocks if k is not None]
     n_int = n - len(specials)
 
     # column scales: RMS over samples of the column norms of the unweighted G (E excluded)
-    ssq = n_int * np.einsum("rjs,rjs->s", blocks[None], blocks[None])
+    if varying is None:
+        ssq = n_int * np.einsum("rjs,rjs->s", blocks[None], blocks[None])
+    else:
+        inner = varying[half:n - half]
+        ssq = np.einsum("krjs,krjs->s", inner, inner)
     for k in specials:
         g = blocks[k][~is_bc[k]]
         ssq += np.einsum("rjs,rjs->s", g, g)
@@ -307,19 +343,41 @@ def banded_system(problem: TrackingProblem) -> BandedSystem:
         return out, 1.0 / norm, sb
 
     interior, rw_int, window = to_band(None, blocks[None], bw)
+    rows = windows = None
+    rw = np.broadcast_to(rw_int, (n, w))
+    if varying is not None:
+        rows, rw, windows = _varying_bands(varying, col_scale, half, bw)
     special = {}
     f = np.zeros((n, w))
     f[:, p:2 * p] = ref.xi @ model.C
     f += kink_corrections(problem, None, input_equation_coeffs(problem.mus))
     for (k, r), v in rhs_fix.items():
         f[k, r] = v
-    f *= rw_int[None, :]
+    f *= rw
     for k in specials:
         band, rwk, _ = to_band(k, blocks[k], 2 * bw)
         special[k] = band
-        f[k] = f[k] / rw_int * rwk
+        f[k] = f[k] / rw[k] * rwk
     return BandedSystem(n, w, bw, S, interior, window.reshape(w, S * w), special, f.ravel(),
-                        col_scale)
+                        col_scale, rows, windows)
+
+
+def _varying_bands(varying: np.ndarray, col_scale: np.ndarray, half: int, bw: int):
+    """The interior rows of every sample (``(n, w, S, w)`` blocks on the centred window) ->
+    scaled row bands ``(n w, 2 bw + 1)``, row weights ``(n, w)`` and windows ``(n, w, S w)``."""
+    n, w, S, _ = varying.shape
+    sb = varying * col_scale[None, None, None, :]
+    norm = np.sqrt(np.einsum("krjs,krjs->kr", sb, sb))
+    if not np.all(norm > 0):
+        raise IllPosedError("an equation of the discretised problem is empty")
+    sb = sb / norm[:, :, None, None]
+    vals = sb.reshape(n, w, S * w)
+    off = -half * w + np.arange(S * w)[None, :] - np.arange(w)[:, None]  # (w, S w)
+    rows = np.zeros((n, w, 2 * bw + 1))
+    inside = np.abs(off) <= bw
+    rr = np.broadcast_to(np.arange(w)[:, None], off.shape)[inside]
+    rows[:, rr, bw + off[inside]] = vals[:, inside]
+    return rows.reshape(n * w, 2 * bw + 1), 1.0 / norm, vals
 
 
 _local = threading.local()

@@ -27,7 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..core.diffmat import differentiation_matrix, stencil_table
-from ..core.model import augmented_system, rest_state
+from ..core.model import augmented_system, model_matrices, rest_state
 from ..core.reference import Reference
 from ..errors import IllPosedError
 from .problem import TrackingProblem
@@ -132,6 +132,16 @@ def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix],
     if ref.kink_times is None:
         return out
     M, N, lay = augmented_system(model.A, model.B, model.C, problem.mus)
+    if model.time_varying:
+        # a time-varying model: M frozen at each kink, M(t_j).  The ramp response of the
+        # frozen system has the true one's jumps in the second and third derivative at t_j
+        # (N v and M(t_j) N v); they first differ in the fourth (by 3 M'(t_j) N v), whose
+        # stencil error is O(dt^3) on the few straddling rows, so freezing leaves an O(dt^4)
+        # error in the solution (measured in tests/gls/test_ltv.py)
+        At, Bt = model_matrices(model, np.asarray(ref.kink_times, dtype=float))
+        frozen = [augmented_system(At[j], Bt[j], model.C, problem.mus)[0] for j in range(len(At))]
+    else:
+        frozen = None
     ls = problem.support
     half = ls // 2
     starts = np.clip(np.arange(n) - half, 0, n - ls)
@@ -140,7 +150,7 @@ def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix],
     tables = stencil_tables(ls, dt, m)
     kinks = []
     t_first, t_last = ref.t[starts], ref.t[starts + ls - 1]  # both non-decreasing in k
-    for tj, vj in zip(ref.kink_times, ref.kink_jumps):
+    for j, (tj, vj) in enumerate(zip(ref.kink_times, ref.kink_jumps)):
         if not np.any(vj):
             continue
         # rows whose window straddles tj: t_first < tj < t_last (a contiguous range of k)
@@ -149,18 +159,23 @@ def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix],
         if len(rows) == 0:
             continue
         lo, hi = starts[rows].min(), starts[rows].max() + ls
-        kinks.append((tj, vj, rows, lo, hi))
+        kinks.append((tj, vj, rows, lo, hi, M if frozen is None else frozen[j]))
     if not kinks:
         return out
     # the ramp responses of all kinks at once (one batched Taylor series)
-    taus = np.concatenate([ref.t[lo:hi] - tj for tj, _, _, lo, hi in kinks])
-    bs = np.concatenate([np.broadcast_to(N @ vj, (hi - lo, N.shape[0])) for _, vj, _, lo, hi in kinks])
-    sigs = _ramp_response_batch(M, bs, taus)
-    offs = np.cumsum([0] + [hi - lo for *_, lo, hi in kinks])
-    for (tj, vj, rows, lo, hi), o in zip(kinks, offs):
+    taus = np.concatenate([ref.t[lo:hi] - tj for tj, _, _, lo, hi, _ in kinks])
+    bs = np.concatenate([np.broadcast_to(N @ vj, (hi - lo, N.shape[0])) for _, vj, _, lo, hi, _ in kinks])
+    if frozen is None:
+        sigs = _ramp_response_batch(M, bs, taus)
+    else:
+        sigs = np.zeros((len(taus), M.shape[0]))
+    offs = np.cumsum([0] + [hi - lo for *_, lo, hi, _ in kinks])
+    for (tj, vj, rows, lo, hi, Mj), o in zip(kinks, offs):
         tau = taus[o:o + hi - lo]
+        if frozen is not None:
+            sigs[o:o + hi - lo] = _ramp_response_batch(Mj, bs[o:o + hi - lo], tau)
         sig = sigs[o:o + hi - lo]  # (len, s)
-        dsig = sig @ M.T + np.outer(np.maximum(tau, 0.0), N @ vj)
+        dsig = sig @ Mj.T + np.outer(np.maximum(tau, 0.0), N @ vj)
         su = [sig[:, lay.u(k)] for k in range(2 * m)] + [dsig[:, lay.u(2 * m - 1)]]
         for k in rows:
             i = k - lo

@@ -23,7 +23,7 @@ from ..constants import (
     RESIDUAL_TOLERANCE,
     SOLVERS,
 )
-from ..core.model import grid_refinement, rest_state, uncontrollable_outputs
+from ..core.model import grid_refinement, model_matrices, rest_state, uncontrollable_outputs
 from ..errors import IllPosedError, SolveError
 from .banded import solve_banded
 from .discretise import (
@@ -109,16 +109,27 @@ def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str,
     aD = [abs(Dk) for Dk in chain]
     ax, al, au = np.abs(x), np.abs(lam), np.abs(u)
     dx = chain[1] @ x
-    fx = x @ A.T + u @ B.T
-    res["dynamics_rel"] = _rel((dx - fx - ker[:, :p])[inner], aD[1] @ ax + ax @ np.abs(A).T + au @ np.abs(B).T)
+    if model.time_varying:  # A(t_k), B(t_k) per sample
+        At, Bt = model_matrices(model, ref.t)
+        def mul(v, M, tr=False):  # noqa: E306 - row k: M_k v_k (tr: M_k^T v_k)
+            return np.einsum("kji,kj->ki" if tr else "kij,kj->ki", M, v)
+    else:
+        At, Bt = A, B
+        def mul(v, M, tr=False):  # noqa: E306
+            return v @ M if tr else v @ M.T
+    fx = mul(x, At) + mul(u, Bt)
+    res["dynamics_rel"] = _rel((dx - fx - ker[:, :p])[inner],
+                               aD[1] @ ax + mul(ax, np.abs(At)) + mul(au, np.abs(Bt)))
     dl = chain[1] @ lam
-    fl = -(x @ (C.T @ C)) - lam @ A + ref.xi @ C
+    fl = -(x @ (C.T @ C)) - mul(lam, At, True) + ref.xi @ C
     res["costate_rel"] = _rel((dl - fl - ker[:, p:2 * p])[inner],
-                              aD[1] @ al + ax @ np.abs(C.T @ C) + al @ np.abs(A) + np.abs(ref.xi) @ np.abs(C))
+                              aD[1] @ al + ax @ np.abs(C.T @ C) + mul(al, np.abs(At), True)
+                              + np.abs(ref.xi) @ np.abs(C))
     terms = [coeffs[k] * du[k] for k in range(2 * m + 1) if coeffs[k]]
-    tl = (-1) ** m * lam @ B
+    tl = (-1) ** m * mul(lam, Bt, True)
     ru = sum(terms) + tl - ker[:, 2 * p:]
-    size = sum(abs(coeffs[k]) * (aD[k] @ au if k else au) for k in range(2 * m + 1) if coeffs[k]) + al @ np.abs(B)
+    size = sum(abs(coeffs[k]) * (aD[k] @ au if k else au) for k in range(2 * m + 1) if coeffs[k]) \
+        + mul(al, np.abs(Bt), True)
     res["input_rel"] = _rel(ru[m:n - m], size)
     rc = rest_conditions(problem)
     bc = [x[0] - rc.x0, x[-1] - rc.xf, u[0] - rc.u0, u[-1] - rc.uf]

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from ..core.model import augmented_system
+from ..core.model import augmented_system, model_matrices
 from ..errors import IllPosedError
 from .discretise import RestConditions, chain_matrices, input_equation_coeffs, kink_corrections, rest_conditions
 from .problem import TrackingProblem
@@ -62,13 +62,28 @@ def assemble(problem: TrackingProblem) -> GLSSystem:
         return S.tocsr()
 
     Px, Pl, Pu = sel(p, 0, p), sel(p, p, p), sel(q, 2 * p, q)
-    # x rows: D x - A x - B u = 0
-    Gx = sp.kron(D1, Px) - sp.kron(In, sp.csr_matrix(A) @ Px + sp.csr_matrix(B) @ Pu)
-    # lambda rows: D lam + C^T C x + A^T lam = C^T xi
-    Gl = sp.kron(D1, Pl) + sp.kron(In, sp.csr_matrix(C.T @ C) @ Px + sp.csr_matrix(A.T) @ Pl)
-    # input rows: sum_k c_k D_k u + (-1)^m B^T lam = 0
     Du = sum(coeffs[k] * chain[k] for k in range(2 * m + 1) if coeffs[k] != 0.0)
-    Gu = sp.kron(Du, Pu) + sp.kron(In, sgn * sp.csr_matrix(B.T) @ Pl)
+    if model.time_varying:  # A(t_k), B(t_k) at each sample: block-diagonal couplings
+        At, Bt = model_matrices(model, ref.t)
+        CtC = C.T @ C
+        bx = np.zeros((n, p, w))
+        bx[:, :, :p] = At
+        bx[:, :, 2 * p:] = Bt
+        bl = np.zeros((n, p, w))
+        bl[:, :, :p] = CtC
+        bl[:, :, p:2 * p] = np.transpose(At, (0, 2, 1))
+        bu = np.zeros((n, q, w))
+        bu[:, :, p:2 * p] = sgn * np.transpose(Bt, (0, 2, 1))
+        Gx = sp.kron(D1, Px) - _block_diag(bx)
+        Gl = sp.kron(D1, Pl) + _block_diag(bl)
+        Gu = sp.kron(Du, Pu) + _block_diag(bu)
+    else:
+        # x rows: D x - A x - B u = 0
+        Gx = sp.kron(D1, Px) - sp.kron(In, sp.csr_matrix(A) @ Px + sp.csr_matrix(B) @ Pu)
+        # lambda rows: D lam + C^T C x + A^T lam = C^T xi
+        Gl = sp.kron(D1, Pl) + sp.kron(In, sp.csr_matrix(C.T @ C) @ Px + sp.csr_matrix(A.T) @ Pl)
+        # input rows: sum_k c_k D_k u + (-1)^m B^T lam = 0
+        Gu = sp.kron(Du, Pu) + sp.kron(In, sgn * sp.csr_matrix(B.T) @ Pl)
     hx = np.zeros((n, p))
     hl = ref.xi @ C
     hu = np.zeros((n, q))
@@ -104,6 +119,13 @@ def assemble(problem: TrackingProblem) -> GLSSystem:
     row_weight = 1.0 / row_norm
     G = sp.diags(row_weight) @ G
     return GLSSystem(G.tocsr(), row_weight * h, E_rows, e_vals, n, w, col_scale)
+
+
+def _block_diag(blocks: np.ndarray) -> sp.csr_matrix:
+    """``blockdiag(blocks[0], ..., blocks[n-1])`` of ``(n, a, b)`` dense blocks, as CSR."""
+    n, a, b = blocks.shape
+    return sp.bsr_matrix((np.ascontiguousarray(blocks), np.arange(n), np.arange(n + 1)),
+                         shape=(n * a, n * b)).tocsr()
 
 
 def _time_major_rows(n: int, sizes: tuple[int, ...]) -> np.ndarray:
