@@ -17,7 +17,10 @@ import scipy.sparse.linalg as spla
 
 
 def zoh_tracking(A, B, C, mus, xi, dt, x0, u0, xf, uf):
-    """Return ``(x, derivs)``: states ``(n, p)`` and ``[u, u', ..., u^(m)]`` each ``(n, q)``.
+    """A linear time-invariant model: see :func:`zoh_tracking_ltv`, which it calls with the
+    same ``A, B`` on every interval.
+
+    Return ``(x, derivs)``: states ``(n, p)`` and ``[u, u', ..., u^(m)]`` each ``(n, q)``.
 
     Minimises ``1/2 int |Cx - xi|^2 + sum_j mu_j^2/2 int |u^(j)|^2`` over inputs whose
     ``(m+1)``-th derivative is piecewise constant, with rest at both ends: ``x, u`` given and
@@ -26,11 +29,36 @@ def zoh_tracking(A, B, C, mus, xi, dt, x0, u0, xf, uf):
     condition).  Imposing ``u^(m) = 0`` as well would over-determine the continuous problem,
     whose infimum is then approached through a one-sample boundary layer at first order.
     """
-    A, B, C = (np.asarray(M, dtype=float) for M in (A, B, C))
+    A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+    n = len(xi)
+    return zoh_tracking_ltv(np.broadcast_to(A, (n - 1,) + A.shape), np.broadcast_to(B, (n - 1,) + B.shape),
+                            C, mus, xi, dt, x0, u0, xf, uf)
+
+
+def zoh_tracking_ltv(As, Bs, C, mus, xi, dt, x0, u0, xf, uf):
+    """:func:`zoh_tracking` for a linear time-varying model, frozen on each interval: ``As
+    (n-1, p, p)`` and ``Bs (n-1, p, q)`` are ``A, B`` at the interval midpoints
+    ``t_k + dt/2``, and each interval's dynamics and cost are integrated exactly for the frozen
+    matrices (Van Loan, one matrix exponential per interval).  The midpoint freeze is a
+    second-order approximation of the time-varying dynamics, so the solution converges to the
+    continuous optimum at second order in ``dt`` (checked in tests/gls/test_ltv.py)."""
+    As, Bs = np.asarray(As, dtype=float), np.asarray(Bs, dtype=float)
+    C = np.asarray(C, dtype=float)
     xi = np.asarray(xi, dtype=float)
     n, r = xi.shape
-    p, q = B.shape
+    p, q = Bs.shape[1:]
     m = len(mus)
+    exps = {}
+    for k in range(n - 1):
+        key = (As[k].tobytes(), Bs[k].tobytes())
+        if key not in exps:
+            exps[key] = _interval(As[k], Bs[k], C, mus, dt, p, q, r, m)
+    pieces = [exps[(As[k].tobytes(), Bs[k].tobytes())] for k in range(n - 1)]
+    return _transcribe(pieces, mus, xi, dt, x0, u0, xf, uf, p, q, m)
+
+
+def _interval(A, B, C, mus, dt, p, q, r, m):
+    """``(Fd, Gd, Qd)`` of one interval with frozen ``A, B`` (Van Loan)."""
     nz = p + (m + 1) * q  # z = [x, u, u', ..., u^(m)]
     F = np.zeros((nz, nz))
     F[:p, :p] = A
@@ -62,6 +90,13 @@ def zoh_tracking(A, B, C, mus, xi, dt, x0, u0, xf, uf):
     Qd = 0.5 * (Qd + Qd.T)
     Fd = Phi[:nz, :nz]
     Gd = Phi[:nz, nz:nz + q]
+    return Fd, Gd, Qd
+
+
+def _transcribe(pieces, mus, xi, dt, x0, u0, xf, uf, p, q, m):
+    """The direct transcription on the grid, interval ``k`` with ``pieces[k] = (Fd, Gd, Qd)``."""
+    n, r = xi.shape
+    nz = p + (m + 1) * q
 
     # variables v = [z_0..z_{n-1}, w_0..w_{n-2}]
     nv = n * nz + (n - 1) * q
@@ -69,9 +104,10 @@ def zoh_tracking(A, B, C, mus, xi, dt, x0, u0, xf, uf):
     wi = lambda k: n * nz + np.arange(k * q, (k + 1) * q)  # noqa: E731
     Hrows, Hcols, Hvals = [], [], []
     f = np.zeros(nv)
-    Qvv = Qd[:nz + q, :nz + q]
-    Qve = Qd[:nz + q, nz + q:]
     for k in range(n - 1):
+        Fd, Gd, Qd = pieces[k]
+        Qvv = Qd[:nz + q, :nz + q]
+        Qve = Qd[:nz + q, nz + q:]
         idx = np.concatenate([zi(k), wi(k)])
         Hrows.append(np.repeat(idx, len(idx)))
         Hcols.append(np.tile(idx, len(idx)))
@@ -84,6 +120,7 @@ def zoh_tracking(A, B, C, mus, xi, dt, x0, u0, xf, uf):
     Ar, Ac, Av, beq = [], [], [], []
     row = 0
     for k in range(n - 1):
+        Fd, Gd, _ = pieces[k]
         for i in range(nz):
             Ar += [row] * (2 * nz + q)
             Ac += list(zi(k)) + list(wi(k)) + list(zi(k + 1))
