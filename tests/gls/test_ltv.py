@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from support.truth import zoh_tracking_ltv
 
 from gltrack.core.hoist import HoistPlan, blend_plan
 from gltrack.core.model import crane2d, crane3d
@@ -17,7 +18,6 @@ from gltrack.core.reference import sample_path
 from gltrack.gls.discretise import refine_reference
 from gltrack.gls.driver import accept, discretisation_error_estimate, solve
 from gltrack.gls.problem import TrackingProblem
-from support.truth import zoh_tracking_ltv
 
 G, MASS = 9.81, 0.419
 MUS = (0.5e-3, 0.5e-3)
