@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..constants import ERROR_ESTIMATE_MAX_N
+from ..core.model import crane3d_view
 from ..export.pipeline import prepare_export
 from ..gls.driver import accept, accept_discretisation
 from ..gls.problem import Solution, TrackingProblem
@@ -17,7 +18,7 @@ from ..spec.build import CompiledSpec
 from .report import build_report
 from .result import CompileResult
 
-__all__ = ["compile_problem", "tracking_metrics"]
+__all__ = ["compile_problem", "tracking_metrics", "hoist_view"]
 
 
 def tracking_metrics(problem: TrackingProblem, sol: Solution) -> dict[str, float]:
@@ -36,6 +37,23 @@ def tracking_metrics(problem: TrackingProblem, sol: Solution) -> dict[str, float
 
 
 
+def hoist_view(problem: TrackingProblem, sol: Solution) -> tuple[TrackingProblem, Solution]:
+    """A crane3d solution as written: the horizontal motion (solved) and the hoist plan
+    ``l(t)`` (its derivatives in closed form) as three axes xT, yT, l, with the load height
+    ``zL = height - l`` as a fifth state and a third tracked output."""
+    plan, model = problem.hoist, problem.model
+    p = model.params
+    derivs = plan.derivatives(sol.t, len(sol.du))
+    lmean = float(np.mean(derivs[0]))
+    view = crane3d_view(lmean, p["height"], p["mass"], p["damping"], p["gravity"])
+    x = np.column_stack([sol.x, p["height"] - derivs[0]])
+    lam = np.column_stack([sol.lam, np.zeros(len(sol.t))])
+    du = [np.column_stack([d, derivs[k]]) for k, d in enumerate(sol.du)]
+    out = Solution(sol.t, x, lam, du[0], du, dict(sol.residuals), sol.method, sol.fallback)
+    out.residuals["hoist_blend_min_s"] = float(plan.widths.min()) if len(plan.widths) else 0.0
+    return TrackingProblem(view, problem.reference3, problem.mus, problem.support), out
+
+
 def compile_problem(compiled: CompiledSpec) -> CompileResult:
     """Solve a :class:`~gltrack.spec.build.CompiledSpec` and derive everything the writers need."""
     problem, sol, limits, extra = solve_for_limits(compiled)  # given weights, weights: auto or hard
@@ -48,6 +66,9 @@ def compile_problem(compiled: CompiledSpec) -> CompileResult:
         problem, sol = accept_discretisation(problem, sol, compiled.solver)
         if problem.support != support:  # a longer stencil was needed: check its setpoints
             limits = limit_checks(sol.t, sol.du, limit_set(compiled.spec.limits, problem.model.inputs))
+    if problem.hoist is not None:  # crane3d: the hoist joins as the third axis, checked like the others
+        problem, sol = hoist_view(problem, sol)
+        limits = limit_checks(sol.t, sol.du, limit_set(compiled.spec.limits, problem.model.inputs))
     axes = problem.model.inputs
     metrics = tracking_metrics(problem, sol)
     setpoints = {ax: np.column_stack([sol.du[o][:, j] for o in range(4)]) for j, ax in enumerate(axes)}
@@ -55,6 +76,7 @@ def compile_problem(compiled: CompiledSpec) -> CompileResult:
     export = prepare_export(compiled.spec, problem, sol)
     if export is not None:
         limits = limits + export.grid_checks
-    res = CompileResult(compiled.name, sol, setpoints, limits, metrics, dict(sol.residuals), export=export)
+    res = CompileResult(compiled.name, sol, setpoints, limits, metrics, dict(sol.residuals), export=export,
+                        view=problem if problem is not compiled.problem else None)
     res.report = build_report(compiled, problem, res, extra)
     return res

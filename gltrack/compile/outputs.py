@@ -81,7 +81,7 @@ def default_units(problem: TrackingProblem) -> dict[str, str]:
 def output_files(result: CompileResult, compiled: CompiledSpec) -> dict[str, str | bytes]:
     """Every file of ``OUT/<name>/``; ``report.json`` is the compile's report plus the
     ``manifest`` of all the other files (:mod:`gltrack.compile.manifest`)."""
-    problem = compiled.problem
+    problem = result.view or compiled.problem
     files: dict[str, str | bytes] = {
         "setpoints.csv": setpoints_csv(result),
         "trajectory.csv": trajectory_csv(result, problem),

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..export.pipeline import ExportResult
-from ..gls.problem import Solution
+from ..gls.problem import Solution, TrackingProblem
 from ..limits.checks import LimitCheck
 
 __all__ = ["CompileResult"]
@@ -24,6 +24,8 @@ class CompileResult:
     residuals: dict[str, float]
     report: dict = field(default_factory=dict)
     export: ExportResult | None = None  # with an export block
+    #: the problem as written (crane3d: the three axes xT, yT, l), where it is not compiled.problem
+    view: TrackingProblem | None = None
 
     @property
     def ok(self) -> bool:

@@ -52,7 +52,7 @@ class HoistPlan:
     widths: np.ndarray
 
     def derivatives(self, t: np.ndarray, count: int = 5) -> list[np.ndarray]:
-        """``[l, l', l'', ...]`` (``count`` of them, at most 5) at the times ``t``."""
+        """``[l, l', l'', ...]`` (``count`` of them) at the times ``t``."""
         t = np.asarray(t, dtype=float)
         out = [np.full(t.shape, float(self.l0))] + [np.zeros(t.shape) for _ in range(count - 1)]
         for tj, vj, h in zip(self.kink_times, self.jumps, self.widths):
@@ -64,8 +64,9 @@ class HoistPlan:
             after = tau >= h
             ramp = np.where(after, tau, np.where(inside, h * _F2(s), 0.0))
             parts = [ramp, np.where(after, 1.0, np.where(inside, _F1(s), 0.0))]
-            for poly, power in ((_K, 1), (_DK, 2), (_DDK, 3)):
-                parts.append(np.where(inside, poly(s) / h**power, 0.0))
+            for order in range(2, count):
+                poly = _K.deriv(order - 2) if order > 2 else _K
+                parts.append(np.where(inside, poly(s) / h ** (order - 1), 0.0))
             for k in range(count):
                 out[k] += vj * parts[k]
         return out

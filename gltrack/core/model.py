@@ -19,6 +19,7 @@ __all__ = [
     "LinearModel",
     "crane2d",
     "crane3d",
+    "crane3d_view",
     "model_matrices",
     "augmented_system",
     "AugmentedLayout",
@@ -116,6 +117,23 @@ def crane3d(plan: HoistPlan, horizon: float, height: float, mass: float, damping
     params = {"height": height, "mass": mass, "damping": damping, "gravity": gravity}
     return LinearModel(base.A, base.B, base.C, base.states, ("xT", "yT"), ("xL", "yL"), "crane3d",
                        params, matrices)
+
+
+def crane3d_view(length: float, height: float, mass: float, damping: float = 0.0,
+                 gravity: float = 9.81) -> LinearModel:
+    """The crane3d model as the writers see it: inputs (xT, yT, l), states (xL, vxL, yL, vyL,
+    zL), tracked outputs (xL, yL, zL); ``A, B`` the horizontal motion's at rope ``length``
+    (zL = height - l is not a dynamic state: its row is zero).  Names and shapes only: the
+    motion itself is solved with :func:`crane3d` (time-varying) and the hoist plan."""
+    base = crane2d(length, mass, damping, gravity)
+    A = np.zeros((5, 5))
+    A[:4, :4] = base.A
+    B = np.zeros((5, 3))
+    B[:4, :2] = base.B
+    C = np.zeros((3, 5))
+    C[0, 0] = C[1, 2] = C[2, 4] = 1.0
+    params = {"height": height, "mass": mass, "damping": damping, "gravity": gravity}
+    return LinearModel(A, B, C, base.states + ("zL",), ("xT", "yT", "l"), ("xL", "yL", "zL"), "crane3d", params)
 
 
 @dataclass(frozen=True)

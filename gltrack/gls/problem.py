@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..constants import DEFAULT_SUPPORT
+from ..core.hoist import HoistPlan
 from ..core.model import LinearModel
 from ..core.reference import Reference
 
@@ -26,6 +27,11 @@ class TrackingProblem:
     reference: Reference
     mus: tuple[float, ...]
     support: int = DEFAULT_SUPPORT
+    #: a crane hoisting while it travels (``crane3d``): the hoist plan ``l(t)``, planned before
+    #: the solve, and the 3-D reference (xL, yL, zL); ``model``/``reference`` are then the
+    #: horizontal motion's (the time-varying model and the xL, yL columns)
+    hoist: HoistPlan | None = None
+    reference3: Reference | None = None
 
     @property
     def m(self) -> int:

@@ -31,13 +31,23 @@ from ..constants import (
     SOLVERS,
     UR_PERIOD,
 )
-from ..core.model import LinearModel, crane2d, grid_refinement
+from ..core.hoist import blend_plan
+from ..core.model import LinearModel, crane2d, crane3d, crane3d_view, grid_refinement
 from ..core.reference import Reference, path_duration, sample_path, whole_ns
 from ..errors import ExprError, GltrackError, OptionError, SpecError, YamlError
 from ..gls.problem import TrackingProblem
 from .expr import evaluate
 from .located import format_loc, line_for, located_error
-from .schema import NAME_RE, AutoWeightsSpec, CraneModel, Spec, URScriptOptions, start_weights, stencil_support
+from .schema import (
+    NAME_RE,
+    AutoWeightsSpec,
+    Crane3dModel,
+    CraneModel,
+    Spec,
+    URScriptOptions,
+    start_weights,
+    stencil_support,
+)
 from .yamlio import load_yaml
 
 __all__ = ["CompiledSpec", "load_spec", "parse_spec", "compile_spec", "validate_export", "parse_memory_budget",
@@ -95,7 +105,7 @@ class CompiledSpec:
     raw: bytes = b""  # the spec file's bytes (copied to OUT/<name>/spec.yaml)
 
 
-_UNION_TAGS = {"crane2d", "linear", "function-after[_names(), list[str]]", "fixed-weights", "auto-weights"}
+_UNION_TAGS = {"crane2d", "crane3d", "linear", "function-after[_names(), list[str]]", "fixed-weights", "auto-weights"}
 
 
 def _clean_loc(loc: tuple) -> tuple:
@@ -130,9 +140,9 @@ def _message(err: dict) -> str:
     if typ == "literal_error":
         return f"must be one of {err.get('ctx', {}).get('expected')}, got {_show(inp)}"
     if typ == "union_tag_invalid":
-        return f"unknown model type {_show(err.get('ctx', {}).get('tag'))} (expected 'crane2d' or 'linear')"
+        return f"unknown model type {_show(err.get('ctx', {}).get('tag'))} (expected 'crane2d', 'crane3d' or 'linear')"
     if typ == "union_tag_not_found":
-        return "model needs a 'type' key ('crane2d' or 'linear')"
+        return "model needs a 'type' key ('crane2d', 'crane3d' or 'linear')"
     msg = err.get("msg", "invalid value")
     return msg.removeprefix("Value error, ")
 
@@ -340,6 +350,15 @@ def compile_spec(spec: Spec, lines: dict | None = None, source: str = "<spec>", 
     if isinstance(mdl, CraneModel):
         pr = mdl.params
         model = crane2d(pr.length, pr.mass, pr.damping, pr.gravity)
+    elif isinstance(mdl, Crane3dModel):  # the writers' view; the time-varying model after sampling
+        pr = mdl.params
+        zs = [row[2] for row in spec.reference.waypoints if len(row) == 3]
+        for i, row in enumerate(spec.reference.waypoints):
+            if len(row) == 3 and not row[2] < pr.height:
+                raise located_error(source, lines, ("reference", "waypoints", i, 2),
+                                    f"z = {row[2]:g} is not below the rope's suspension point (height "
+                                    f"{pr.height:g} m): the rope length height - z must be > 0")
+        model = crane3d_view(pr.height - (min(zs) if zs else 0.0), pr.height, pr.mass, pr.damping, pr.gravity)
     else:
         p, q = len(mdl.states), len(mdl.inputs)
         A = _matrix(mdl.A, mdl.params, (p, p), "A", source, lines)
@@ -445,7 +464,37 @@ def compile_spec(spec: Spec, lines: dict | None = None, source: str = "<spec>", 
                                f"unknown input axis {ax!r} (inputs: {', '.join(model.inputs)})")
     if spec.export is not None:
         validate_export(spec, model, reference, source, lines)
+    if model.kind == "crane3d":
+        return _crane3d_problem(spec, reference, mus, support, source, lines)
     return TrackingProblem(model, reference, mus, support)
+
+
+def _crane3d_problem(spec: Spec, reference: Reference, mus: tuple[float, ...], support: int, source: str,
+                     lines: dict) -> TrackingProblem:
+    """The hoist plan from the z column (``l = height - z``, corner blends sized by the limits of
+    axis ``l``), and the horizontal motion's time-varying problem on the xL, yL columns."""
+    pr = spec.model.params
+    if spec.limits.enforce == "hard":
+        raise located_error(source, lines, ("limits", "enforce"),
+                            "enforce: hard is not available for crane3d (a time-varying model); use check")
+    if isinstance(spec.weights, AutoWeightsSpec):
+        raise located_error(source, lines, ("weights",),
+                            "weights: auto is not available for crane3d yet; give fixed weights {mu1, mu2}")
+
+    def axis_limit(key: str) -> float | None:
+        val = getattr(spec.limits, key)
+        if isinstance(val, dict):
+            val = val.get("l")
+        return None if val is None else float(val)
+
+    horizon = float(reference.t[-1])
+    jumps = -reference.kink_jumps[:, 2]  # l = height - z
+    plan = blend_plan(reference.kink_times, jumps, pr.height - float(reference.xi[0, 2]), horizon, pr.blend,
+                      axis_limit("acceleration"), axis_limit("jerk"))
+    model = crane3d(plan, horizon, pr.height, pr.mass, pr.damping, pr.gravity)
+    horizontal = Reference(reference.t, reference.xi[:, :2].copy(), reference.dt, reference.waypoint_times,
+                           reference.kink_times, reference.kink_jumps[:, :2].copy())
+    return TrackingProblem(model, horizontal, mus, support, hoist=plan, reference3=reference)
 
 
 def validate_export(spec: Spec, model: LinearModel, reference: Reference, source: str = "<spec>",

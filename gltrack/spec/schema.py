@@ -16,7 +16,8 @@ from pydantic import Discriminator, Field, Tag, field_validator, model_validator
 from ..constants import DEFAULT_SUPPORT, DEFAULT_TAU_RANGE, EXPORT_FORMATS, MAX_SUPPORT, SOLVERS
 from .located import Entry, NonNeg, Num, PerAxis, PosNum, Strict
 
-__all__ = ["Spec", "CraneModel", "CraneParams", "LinearModelSpec", "ReferenceSpec", "WeightsSpec",
+__all__ = ["Spec", "CraneModel", "CraneParams", "Crane3dModel", "Crane3dParams", "LinearModelSpec",
+           "ReferenceSpec", "WeightsSpec",
            "AutoWeightsSpec", "LimitsSpec", "ExportSpec", "UnitsSpec", "FrameSpec", "TableOptions", "CamOptions",
            "Ros2Options", "URScriptOptions", "NAME_RE", "IDENT_RE", "derivative_order", "stencil_support", "start_weights",
            "json_schema"]
@@ -151,6 +152,23 @@ class CraneParams(Strict):
     gravity: PosNum = Field(9.81, description="g (m/s^2)")
 
 
+class Crane3dModel(Strict):
+    """A crane hoisting while it travels: inputs xT, yT (trolley) and l (rope length, the
+    hoist); states xL, vxL, yL, vyL; tracked outputs xL, yL and zL = height - l."""
+
+    type: Literal["crane3d"]
+    params: "Crane3dParams"
+
+
+class Crane3dParams(Strict):
+    height: PosNum = Field(description="height of the rope's suspension point above the floor (m)")
+    mass: PosNum = Field(description="load mass m (kg)")
+    damping: NonNeg = Field(0.0, description="viscous damping b (kg/s)")
+    gravity: PosNum = Field(9.81, description="g (m/s^2)")
+    blend: PosNum = Field(0.5, description="half-width of the hoist's corner blends (s); widened where the "
+                          "hoist's acceleration or jerk limit (axis l) needs it")
+
+
 class LinearModelSpec(Strict):
     """A general linear model x' = A x + B u; entries are numbers or expressions over params."""
 
@@ -268,7 +286,7 @@ class Spec(Strict):
 
     version: Literal[1] = 1
     name: str | None = Field(None, description="output folder name; default: the file stem")
-    model: Union[CraneModel, LinearModelSpec] = Field(discriminator="type")
+    model: Union[CraneModel, Crane3dModel, LinearModelSpec] = Field(discriminator="type")
     reference: ReferenceSpec
     weights: Weights | None = Field(
         None, description="default: auto when limits are given (required otherwise)")
@@ -318,6 +336,7 @@ class Spec(Strict):
 
 
 CraneModel.model_rebuild()
+Crane3dModel.model_rebuild()
 
 
 def stencil_support(spec: Spec) -> int:

@@ -67,5 +67,5 @@ def test_unknown_model_type_is_on_its_own_line():
     bad = PAPER.replace("type: crane2d", "type: crane")
     msg = error(bad)
     assert msg == f"s.yaml:{line_of(bad, 'type: crane')}: model.type: unknown model type 'crane' " \
-                  "(expected 'crane2d' or 'linear')", msg
+                  "(expected 'crane2d', 'crane3d' or 'linear')", msg
     assert line_of(bad, "type: crane") != line_of(bad, "model:")

@@ -130,7 +130,7 @@ def test_bad_name():
 
 
 def test_unknown_model_type():
-    assert "unknown model type 'crane3d'" in err(BASE.replace("type: crane2d", "type: crane3d"))
+    assert "unknown model type 'crane4d'" in err(BASE.replace("type: crane2d", "type: crane4d"))
 
 
 def test_crane_params_positive():
