@@ -93,9 +93,10 @@ def crane3d(plan: HoistPlan, horizon: float, height: float, mass: float, damping
 
         xL'' = ((g - l''(t)) / l(t)) (xT - xL) - (d/m) xL',   the same for y.
 
-    (The Coriolis-like term ``-2 l' theta'`` of the varying rope is of the order of the
-    damping the rope's own mass adds and is left out, as in the issue's reference model.)
-    A linear time-varying model: ``schedule`` gives ``A(t), B(t)``; the nominal ``A, B`` are
+    This is the exact linearisation of the spherical pendulum on a rope of varying length:
+    with ``xL - xT = l theta``, ``(l theta)'' = l'' theta + 2 l' theta' + l theta''`` and the
+    angular equation ``l theta'' + 2 l' theta' + g theta = -xT''`` leave
+    ``(g - l'') theta``: the Coriolis term cancels in the load's own coordinate.  A linear time-varying model: ``schedule`` gives ``A(t), B(t)``; the nominal ``A, B`` are
     those of the shortest rope (the fastest pendulum)."""
     d = damping / mass
 

@@ -36,6 +36,15 @@ The hanging-down configuration is a regular point of these coordinates (no angle
 singularity).  An impulsive pivot velocity change ``dv`` (linear interpolation) can only
 be transmitted along the rope: the load velocity changes by ``(dv.n) n``, ``n = rho/|rho|``,
 so ``w`` changes by ``-(I - n n^T) dv``.
+
+A rope of varying length (a 3-axis path: pivot x, y and the rope length ``l(t)``, the hoist of
+``crane3d``): the constraint is ``c = (|rho|^2 - l(t)^2)/2``, so ``c' = rho.w - l l'`` and
+``c'' = rho.rho'' + w.w - l'^2 - l l''``, and the multiplier becomes
+
+    lam   = (rho.f + w.w - l'^2 - l l'' + 2 k (rho.w - l l') + k^2 c) / |rho|^2.
+
+The hoist path must be smooth (quintic or cubic interpolation; the linear one's speed steps
+would be impulses along the rope).
 """
 
 from __future__ import annotations
@@ -171,8 +180,13 @@ def simulate_spherical(path: SetpointPath, t_eval, *, length: float, mass: float
     ``y``, the pivot as ``u``, the tilt, and in ``extra``: ``z`` (load height relative to the
     pivot), ``rho``/``w`` (the relative state) and ``constraint_max`` (max | |rho| - l |).
     """
-    if path.q != 2:
-        raise ValueError("the spherical pendulum needs a 2-axis pivot path (x, y)")
+    if path.q not in (2, 3):
+        raise ValueError("the spherical pendulum needs a 2-axis pivot path (x, y), or 3 axes (x, y, rope length)")
+    hoist = path.q == 3
+    if hoist and path.mode == "linear":
+        raise ValueError("a varying rope length needs a smooth path (quintic or cubic), not linear")
+    if hoist:
+        length = float(path.pos[0, 2])
     l, g, bm = float(length), float(gravity), float(damping) / float(mass)
     kappa = 4.0 * math.sqrt(g / l) if baumgarte is None else float(baumgarte)
     k2 = kappa * kappa
@@ -194,9 +208,26 @@ def simulate_spherical(path: SetpointPath, t_eval, *, length: float, mass: float
             lam = (rx * fx + ry * fy + rz * fz + wx * wx + wy * wy + wz * wz + 2 * kappa * rw
                    + k2 * 0.5 * (r2 - l2)) / r2
             return [wx, wy, wz, fx - lam * rx, fy - lam * ry, fz - lam * rz]
-        return rhs
+
+        def rhs_hoist(t, s):
+            rx, ry, rz, wx, wy, wz = s
+            vpx, vpy, apx, apy, lt, vl, al = pivot(t)
+            fx = -bm * (vpx + wx) - apx
+            fy = -bm * (vpy + wy) - apy
+            fz = -g - bm * wz
+            r2 = rx * rx + ry * ry + rz * rz
+            rw = rx * wx + ry * wy + rz * wz
+            lam = (rx * fx + ry * fy + rz * fz + wx * wx + wy * wy + wz * wz - vl * vl - lt * al
+                   + 2 * kappa * (rw - lt * vl) + k2 * 0.5 * (r2 - lt * lt)) / r2
+            return [wx, wy, wz, fx - lam * rx, fy - lam * ry, fz - lam * rz]
+        return rhs_hoist if hoist else rhs
 
     def smooth_pivot(t):
+        if hoist:
+            p, v, a = path(t)
+            if t <= path.t0 or t >= path.t_end:
+                return 0.0, 0.0, 0.0, 0.0, float(p[2]), 0.0, 0.0
+            return float(v[0]), float(v[1]), float(a[0]), float(a[1]), float(p[2]), float(v[2]), float(a[2])
         if t <= path.t0 or t >= path.t_end:
             return 0.0, 0.0, 0.0, 0.0
         _, v, a = path(t)
@@ -215,7 +246,10 @@ def simulate_spherical(path: SetpointPath, t_eval, *, length: float, mass: float
             return make_rhs(lambda t: (vx, vy, 0.0, 0.0))
 
         def pivot(t):
-            _, v, acc = path.segment(k, t)
+            p, v, acc = path.segment(k, t)
+            if hoist:
+                return (float(v[0]), float(v[1]), float(acc[0]), float(acc[1]), float(p[2]), float(v[2]),
+                        float(acc[2]))
             return float(v[0]), float(v[1]), float(acc[0]), float(acc[1])
         return make_rhs(pivot)
 
@@ -254,10 +288,14 @@ def simulate_spherical(path: SetpointPath, t_eval, *, length: float, mass: float
                            rhs_for=rhs_for)
     rho, w = S[:, :3], S[:, 3:]
     P = path.sample(t_eval)[0]
+    lt = np.full(len(t_eval), l)
+    if hoist:
+        lt = P[:, 2]
+        P = P[:, :2]
     load = P + rho[:, :2]
     r = np.linalg.norm(rho, axis=1)
     tilt = np.degrees(np.arccos(np.clip(-rho[:, 2] / r, -1.0, 1.0)))
-    extra = {"z": rho[:, 2], "rho": rho, "w": w, "constraint_max": float(np.abs(r - l).max())}
+    extra = {"z": rho[:, 2], "rho": rho, "w": w, "constraint_max": float(np.abs(r - lt).max()), "length": lt}
     return SimResult(t_eval, load, P, tilt, None, extra)
 
 
