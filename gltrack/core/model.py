@@ -96,7 +96,8 @@ def crane3d(plan: HoistPlan, horizon: float, height: float, mass: float, damping
     This is the exact linearisation of the spherical pendulum on a rope of varying length:
     with ``xL - xT = l theta``, ``(l theta)'' = l'' theta + 2 l' theta' + l theta''`` and the
     angular equation ``l theta'' + 2 l' theta' + g theta = -xT''`` leave
-    ``(g - l'') theta``: the Coriolis term cancels in the load's own coordinate.  A linear time-varying model: ``schedule`` gives ``A(t), B(t)``; the nominal ``A, B`` are
+    ``xL'' = -(g - l'') theta``: the Coriolis term cancels in the load's own coordinate.
+    A linear time-varying model: ``schedule`` gives ``A(t), B(t)``; the nominal ``A, B`` are
     those of the shortest rope (the fastest pendulum)."""
     d = damping / mass
 
