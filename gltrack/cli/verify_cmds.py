@@ -109,7 +109,9 @@ def _print_verify(result) -> None:
         row("GLS", s, m, "[green]OK[/green]" if m["ok"] else "[red]FAIL[/red]")
     for k, b in doc.get("baselines", {}).items():
         for s, m in b["simulators"].items():
-            row(f"{k.upper()} (+{b['shaper']['delay_s']:.3g} s)", s, m, "(baseline)")
+            label = (f"{k.upper()} (+{b['shaper']['delay_s']:.3g} s)" if "length_m" not in b
+                     else f"fixed l = {b['length_m']:.3g} m")
+            row(label, s, m, "(baseline)")
     con = _console()
     con.print(t)
     for sw in doc.get("sweeps", []):

@@ -8,7 +8,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..constants import ERROR_ESTIMATE_MAX_N
-from ..core.model import crane3d_view
 from ..export.pipeline import prepare_export
 from ..gls.driver import accept, accept_discretisation
 from ..gls.problem import Solution, TrackingProblem
@@ -41,11 +40,9 @@ def hoist_view(problem: TrackingProblem, sol: Solution) -> tuple[TrackingProblem
     """A crane3d solution as written: the horizontal motion (solved) and the hoist plan
     ``l(t)`` (its derivatives in closed form) as three axes xT, yT, l, with the load height
     ``zL = height - l`` as a fifth state and a third tracked output."""
-    plan, model = problem.hoist, problem.model
-    p = model.params
+    plan, p = problem.hoist, problem.model.params
     derivs = plan.derivatives(sol.t, len(sol.du))
-    lmean = float(np.mean(derivs[0]))
-    view = crane3d_view(lmean, p["height"], p["mass"], p["damping"], p["gravity"])
+    view = problem.written_model
     x = np.column_stack([sol.x, p["height"] - derivs[0]])
     lam = np.column_stack([sol.lam, np.zeros(len(sol.t))])
     du = [np.column_stack([d, derivs[k]]) for k, d in enumerate(sol.du)]

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..constants import DEFAULT_SUPPORT
 from ..core.hoist import HoistPlan
-from ..core.model import LinearModel
+from ..core.model import LinearModel, crane3d_view
 from ..core.reference import Reference
 
 __all__ = ["TrackingProblem", "Solution"]
@@ -36,6 +36,16 @@ class TrackingProblem:
     @property
     def m(self) -> int:
         return len(self.mus)
+
+    @property
+    def written_model(self) -> LinearModel:
+        """The model the written files follow: ``model``, or for crane3d the three-axis view
+        (inputs xT, yT, l; states with zL; outputs xL, yL, zL) at the mean rope length."""
+        if self.hoist is None:
+            return self.model
+        p = self.model.params
+        lmean = float(np.mean(self.hoist.length(self.reference.t)))
+        return crane3d_view(lmean, p["height"], p["mass"], p["damping"], p["gravity"])
 
 
 @dataclass

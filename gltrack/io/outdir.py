@@ -55,7 +55,7 @@ class CompiledOutput:
 
     @property
     def model(self) -> LinearModel:
-        return self.compiled.problem.model
+        return self.compiled.problem.written_model
 
     @property
     def predicted_outputs(self) -> np.ndarray:
@@ -115,7 +115,7 @@ def load_output(folder: str | Path) -> CompiledOutput:
     compiled = load_spec(folder / "spec.yaml")
     name = str(report.get("spec") or folder.name)
     compiled.name = name
-    model = compiled.problem.model
+    model = compiled.problem.written_model
     dt = float(report["dt"])
 
     sp_path = folder / "setpoints.csv"

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -32,6 +32,7 @@ from ..core.diffmat import differentiation_matrix
 from ..core.hermite import INTERPOLATIONS, SetpointPath
 from ..core.model import LinearModel, crane2d
 from ..errors import OptionError, SpecError
+from ..gls.driver import solve_accepted
 from ..io.outdir import CompiledOutput
 from ..io.text import csv_text, json_dumps
 from ..limits.checks import limit_checks, limit_set
@@ -39,7 +40,7 @@ from ..report.plots import verify_plots
 from ..spec.build import compile_spec
 from . import mjsim
 from .shaping import crane_mode, design, shape_samples
-from .simulate import SimResult, simulate_linear, simulate_spherical
+from .simulate import SimResult, simulate_hoist_linear, simulate_linear, simulate_spherical
 
 __all__ = ["VerifyOptions", "VerifyResult", "verify_output", "verify_files", "motion_metrics", "parse_sweep",
            "SIMULATORS", "contour_distance", "SweepSpec"]
@@ -68,6 +69,8 @@ class VerifyOptions:
     baselines: tuple[str, ...] = ()
     sweeps: tuple[SweepSpec, ...] = ()
     sweep_simulators: tuple[str, ...] = ("linear", "spherical")
+    #: crane3d: add the baseline planned for a fixed rope at the mean length
+    hoist_baseline: bool = True
 
 
 @dataclass
@@ -223,6 +226,14 @@ def rest_start(model: LinearModel, x0_nominal: np.ndarray, u0: np.ndarray) -> np
 # -- running --------------------------------------------------------------------------------
 
 def _simulate(which: str, model: LinearModel, path: SetpointPath, t_sim: np.ndarray, x0: np.ndarray) -> SimResult:
+    if model.kind == "crane3d":  # the hoist is the path's third axis: the rope length as played
+        p = model.params
+        kw = dict(mass=p["mass"], damping=p["damping"], gravity=p["gravity"])
+        if which == "linear":
+            return simulate_hoist_linear(path, x0, t_sim, height=p["height"], **kw)
+        res = simulate_spherical(path, t_sim, length=float(path.pos[0, 2]), **kw)
+        res.y = np.column_stack([res.y, p["height"] + res.extra["z"]])  # zL: the pivot is at the height
+        return res
     if which == "linear":
         return simulate_linear(model, path, x0, t_sim)
     p = model.params
@@ -249,6 +260,10 @@ def available_simulators(out: CompiledOutput, requested: tuple[str, ...]) -> tup
     for s in requested:
         if s == "linear":
             run.append(s)
+        elif out.model.kind == "crane3d" and s == "spherical":
+            run.append(s)
+        elif out.model.kind == "crane3d":
+            skipped[s] = "MuJoCo with a varying rope length (a slide joint) is not built yet for crane3d"
         elif out.model.kind != "crane2d":
             skipped[s] = (f"model type {out.model.kind!r} has no nonlinear model (only crane2d "
                           "models have a pendulum); the linear-model simulation is the check")
@@ -285,6 +300,8 @@ def verify_output(out: CompiledOutput, opts: VerifyOptions | None = None) -> Ver
         gls.sims[s] = res
         gls.metrics[s] = motion_metrics(t_sim, res.y, ref, pred, res.tilt_deg, out.t[-1], waypoints,
                                         opts.tilt_bound, final)
+        if model.kind == "crane3d":
+            gls.metrics[s].update(_horizontal(t_sim, res.y, ref, out.t[-1], final))
         if s == "spherical":
             gls.metrics[s]["constraint_error_max"] = res.extra["constraint_max"]
         if s == "mujoco":
@@ -293,6 +310,8 @@ def verify_output(out: CompiledOutput, opts: VerifyOptions | None = None) -> Ver
             gls.metrics[s]["mujoco_version"] = res.extra["mujoco_version"]
 
     baselines = {}
+    if model.kind == "crane3d" and opts.hoist_baseline:
+        baselines["fixed-mean"] = _fixed_mean(out, opts, sims, waypoints)
     for kind in opts.baselines:
         if model.kind != "crane2d":
             skipped[f"baseline {kind}"] = (f"input shaping needs a crane2d model (the shaped load path is sent "
@@ -300,9 +319,59 @@ def verify_output(out: CompiledOutput, opts: VerifyOptions | None = None) -> Ver
             continue
         baselines[kind] = _baseline(out, kind, opts, sims, waypoints)
 
+    if opts.sweeps and model.kind == "crane3d":
+        raise OptionError("sweep", "parameter sweeps are not available for crane3d yet")
     sweeps = [_sweep(out, sw, opts, path, gls, baselines, waypoints) for sw in opts.sweeps]
     doc = _document(out, opts, gls, baselines, sweeps, skipped)
     return VerifyResult(out, opts, doc, gls, baselines, sweeps)
+
+
+def _horizontal(t: np.ndarray, y: np.ndarray, ref: np.ndarray, t_end: float, final: np.ndarray) -> dict:
+    """crane3d: the horizontal load error (xL, yL) alone, and the residual horizontal sway
+    (largest distance from the final waypoint after the end), in m."""
+    main = t <= t_end + 1e-9
+    e = np.linalg.norm(y[:, :2] - ref[:, :2], axis=1)
+    after = ~main
+    sway = float(np.linalg.norm(y[after, :2] - final[:2], axis=1).max()) if after.any() else 0.0
+    return {"horizontal_rms_dev_reference": float(np.sqrt(np.mean(e[main] ** 2))),
+            "horizontal_max_dev_reference": float(e[main].max()), "horizontal_residual_dev": sway}
+
+
+def _fixed_mean(out: CompiledOutput, opts: VerifyOptions, sims: list[str], waypoints: np.ndarray) -> RunSet:
+    """crane3d baseline: the horizontal setpoints planned for a fixed rope at the mean length
+    (crane2d, the same weights, reference and stencil), played with the same hoist, simulated
+    the same way: what the time-varying model buys."""
+    problem = out.compiled.problem
+    p = problem.model.params
+    lmean = float(np.mean(out.pos[:, 2]))
+    m2 = crane2d(lmean, p["mass"], p["damping"], p["gravity"])
+    sol = solve_accepted(replace(problem, model=m2, hoist=None, reference3=None), out.compiled.solver)
+    n = len(out.t)
+    if len(sol.t) != n:  # pragma: no cover - the grid is the spec's
+        raise OptionError("baseline", "the fixed-length plan is on another grid")
+    pos = np.column_stack([sol.du[0], out.pos[:, 2]])
+    vel = np.column_stack([sol.du[1], out.vel[:, 2]])
+    acc = np.column_stack([sol.du[2], out.acc[:, 2]])
+    path = SetpointPath(out.dt, pos, vel, acc, opts.interp)
+    t_sim = _grid(out.dt, n, opts.settle)
+    ref = _held(out.ref, len(t_sim))
+    rs = RunSet("fixed-mean", path, out.t, t_sim, ref, None)
+    x0 = out.states[0]
+    model = out.model
+    lin = _simulate("linear", model, path, t_sim, x0)
+    rs.pred = lin.y
+    for s in sims:
+        res = lin if s == "linear" else _simulate(s, model, path, t_sim, x0)
+        rs.sims[s] = res
+        rs.metrics[s] = motion_metrics(t_sim, res.y, ref, rs.pred, res.tilt_deg, float(out.t[-1]), waypoints,
+                                       opts.tilt_bound, out.ref[-1])
+        rs.metrics[s].update(_horizontal(t_sim, res.y, ref, float(out.t[-1]), out.ref[-1]))
+    limits = limit_checks(out.t, [pos, vel, acc], limit_set(out.compiled.spec.limits, model.inputs),
+                          ("velocity", "acceleration"))
+    # the keys of the shaper baselines (no shaper: no delay), so every reader of the document takes it
+    rs.extra = {"length_m": lmean, "shaper": {"kind": "none", "delay_s": 0.0}, "duration": float(out.t[-1]),
+                "limits": [c.as_dict() for c in limits], "within_limits": all(c.ok for c in limits)}
+    return rs
 
 
 def _baseline(out: CompiledOutput, kind: str, opts: VerifyOptions, sims: list[str], waypoints: np.ndarray) -> RunSet:

@@ -59,7 +59,8 @@ from ..core.hermite import SetpointPath
 from ..core.model import LinearModel
 from ..errors import SolveError
 
-__all__ = ["SimResult", "simulate_linear", "simulate_spherical", "tilt_deg_linear", "RTOL", "ATOL"]
+__all__ = ["SimResult", "simulate_linear", "simulate_hoist_linear", "simulate_spherical", "tilt_deg_linear",
+           "RTOL", "ATOL"]
 
 #: integrator tolerances (relative, absolute): tight, so the simulators' own error is far
 #: below any figure they report
@@ -117,6 +118,29 @@ def simulate_linear(model: LinearModel, path: SetpointPath, x0, t_eval, *, rtol:
     if model.kind == "crane2d":
         tilt = tilt_deg_linear(X[:, [0, 2]], U, model.params["length"])
     return SimResult(t_eval, Y, U, tilt, X)
+
+
+def simulate_hoist_linear(path: SetpointPath, x0, t_eval, *, height: float, mass: float, damping: float = 0.0,
+                          gravity: float = 9.81, rtol: float = RTOL, atol: float = ATOL) -> SimResult:
+    """The crane3d model driven by a 3-axis path (xT, yT, l): ``xL'' = ((g - l'')/l)(xT - xL)
+    - (b/m) xL'``, the same for y, with ``l, l''`` from the path as a controller plays it;
+    outputs ``(xL, yL, zL = height - l)``, states ``(xL, vxL, yL, vyL, zL)``."""
+    d = damping / mass
+    t_eval = np.asarray(t_eval, dtype=float)
+
+    def rhs(t, x):
+        p, _, a = path(t)
+        w2 = (gravity - (a[2] if path.t0 < t < path.t_end else 0.0)) / p[2]
+        return [x[1], w2 * (p[0] - x[0]) - d * x[1], x[3], w2 * (p[1] - x[2]) - d * x[3]]
+
+    X = _piecewise_ivp(rhs, np.asarray(x0, dtype=float)[:4], t_eval, _chunks(path, t_eval), rtol, atol,
+                       "linear-model")
+    U = path.sample(t_eval)[0]
+    z = height - U[:, 2]
+    Y = np.column_stack([X[:, 0], X[:, 2], z])
+    off = np.linalg.norm(X[:, [0, 2]] - U[:, :2], axis=1)
+    tilt = np.degrees(np.arcsin(np.minimum(off / U[:, 2], 1.0)))
+    return SimResult(t_eval, Y, U, tilt, np.column_stack([X, z]))
 
 
 def _chunks(path: SetpointPath, t_eval: np.ndarray) -> np.ndarray:
