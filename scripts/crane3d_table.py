@@ -6,7 +6,8 @@ pendulum with the varying rope (gltrack.verify.simulate.simulate_spherical, 3-ax
 Plans compared, each driving the same hoist plan l(t) on the same nonlinear model:
   * crane3d: the time-varying model with l(t) and l''(t) (what `gltrack compile` writes);
   * fixed length at the mean: the crane2d plan for l = mean l(t) (the horizontal setpoints);
-  * fixed length at the final rope length.
+  * fixed length at the final rope length;
+  * the time-varying model without the hoist's acceleration (xL'' = (g/l(t))(xT - xL)).
 rms / max: horizontal load error against the horizontal reference on the program's grid;
 residual sway: the largest horizontal distance of the load from the final waypoint in the
 5 s after the program ends.
@@ -22,12 +23,25 @@ import numpy as np
 
 from gltrack.compile.compiler import compile_problem
 from gltrack.core.hermite import SetpointPath
-from gltrack.core.model import crane2d
+from gltrack.core.model import crane2d, crane3d
 from gltrack.gls.driver import solve_accepted
 from gltrack.spec.build import load_spec
 from gltrack.verify.simulate import simulate_spherical
 
 SETTLE = 5.0
+
+
+class _NoAcceleration:
+    """A hoist plan whose l'' the model does not see (the g/l(t) model)."""
+
+    def __init__(self, plan):
+        self.plan = plan
+
+    def derivatives(self, t, count=5):
+        d = self.plan.derivatives(t, count)
+        if count > 2:
+            d[2] = np.zeros_like(d[2])
+        return d
 
 
 def simulate(t, xy, dxy, ddxy, hoist, params, ref_xy):
@@ -62,6 +76,11 @@ def main(argv: list[str]) -> int:
         m2 = crane2d(length, params["mass"], params["damping"], params["gravity"])
         sol = solve_accepted(replace(horizontal, model=m2, hoist=None, reference3=None), compiled.solver)
         rows.append((f"{label} ({length:.3f} m)", sol.du[0], sol.du[1], sol.du[2]))
+    horizon = float(t[-1])
+    m_g = crane3d(_NoAcceleration(horizontal.hoist), horizon, params["height"], params["mass"], params["damping"],
+                  params["gravity"])
+    sol = solve_accepted(replace(horizontal, model=m_g), compiled.solver)
+    rows.append(("time-varying model without l'' (g/l(t))", sol.du[0], sol.du[1], sol.du[2]))
     print(f"{spec.name}: rope {hoist[0][0]:.3f} -> {hoist[0][-1]:.3f} m, n = {len(t)}")
     print("| plan | rms / max horizontal error (mm) | residual sway (mm) | constraint drift (m) |")
     print("|---|---|---|---|")
