@@ -231,7 +231,8 @@ def _simulate(which: str, model: LinearModel, path: SetpointPath, t_sim: np.ndar
         kw = dict(mass=p["mass"], damping=p["damping"], gravity=p["gravity"])
         if which == "linear":
             return simulate_hoist_linear(path, x0, t_sim, height=p["height"], **kw)
-        res = simulate_spherical(path, t_sim, length=float(path.pos[0, 2]), **kw)
+        sim = simulate_spherical if which == "spherical" else mjsim.simulate_mujoco
+        res = sim(path, t_sim, length=float(path.pos[0, 2]), **kw)
         res.y = np.column_stack([res.y, p["height"] + res.extra["z"]])  # zL: the pivot is at the height
         return res
     if which == "linear":
@@ -260,11 +261,7 @@ def available_simulators(out: CompiledOutput, requested: tuple[str, ...]) -> tup
     for s in requested:
         if s == "linear":
             run.append(s)
-        elif out.model.kind == "crane3d" and s == "spherical":
-            run.append(s)
-        elif out.model.kind == "crane3d":
-            skipped[s] = "MuJoCo with a varying rope length (a slide joint) is not built yet for crane3d"
-        elif out.model.kind != "crane2d":
+        elif out.model.kind not in ("crane2d", "crane3d"):
             skipped[s] = (f"model type {out.model.kind!r} has no nonlinear model (only crane2d "
                           "models have a pendulum); the linear-model simulation is the check")
         elif s == "mujoco":

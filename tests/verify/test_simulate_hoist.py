@@ -4,6 +4,7 @@ the rope length), checked against independent truth."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from gltrack.core.hermite import SetpointPath
@@ -68,3 +69,26 @@ def test_small_swing_follows_the_time_varying_linearisation():
     # and the varying rope matters: the frozen-length linearisation is far off
     frozen = solve_ivp(lambda tt, s: [s[1], -G * s[0]], (0, T), [amp, 0.0], t_eval=t, rtol=1e-11, atol=1e-14)
     assert np.abs(res.y[:, 0] - frozen.y[0]).max() > 100 * err
+
+
+def test_mujoco_slide_joint_is_the_spherical_pendulum():
+    """MuJoCo's crane with a slide joint along the rope, driven by the hoist path, against the
+    spherical-pendulum ODE with the rope-length constraint (two independent formulations)."""
+    pytest.importorskip("mujoco")
+    from gltrack.verify.mjsim import simulate_mujoco
+
+    t = np.arange(int(round(T / DT)) + 1) * DT
+    plan = _plan()
+    d = plan.derivatives(t, 3)
+    x = 0.2 * (1 - np.cos(np.pi * t / T)) / 2
+    v = 0.2 * np.pi / (2 * T) * np.sin(np.pi * t / T)
+    a = 0.2 * (np.pi / T) ** 2 / 2 * np.cos(np.pi * t / T)
+    z = np.zeros_like(t)
+    path = SetpointPath(DT, np.column_stack([x, z, d[0]]), np.column_stack([v, z, d[1]]),
+                        np.column_stack([a, z, d[2]]))
+    te = np.arange(int(round((T + 2) / DT)) + 1) * DT
+    s = simulate_spherical(path, te, length=1.0, mass=0.5)
+    m = simulate_mujoco(path, te, length=1.0, mass=0.5)
+    assert m.extra["pivot_error_max"] < 1e-7  # trolley and rope length follow the path
+    assert np.abs(s.y - m.y).max() < 1e-6  # measured 1.4e-8 m
+    assert np.abs(s.extra["z"] - m.extra["z"]).max() < 1e-6
