@@ -92,3 +92,25 @@ def test_mujoco_slide_joint_is_the_spherical_pendulum():
     assert m.extra["pivot_error_max"] < 1e-7  # trolley and rope length follow the path
     assert np.abs(s.y - m.y).max() < 1e-6  # measured 1.4e-8 m
     assert np.abs(s.extra["z"] - m.extra["z"]).max() < 1e-6
+
+
+def test_energy_balance_with_the_hoist_working():
+    """A 0.2 rad swing (far from small-angle) while the rope is paid out and hauled in, pivot at
+    rest: the load's energy changes by exactly the work of the rope tension, ``dE/dt = -T l'``
+    with ``T = m lam l`` from the simulated state."""
+    from scipy.integrate import cumulative_trapezoid
+
+    t = np.arange(int(round(T / DT)) + 1) * DT
+    plan = _plan()
+    path = _path(0 * t, 0 * t, plan, t)
+    mass, th = 0.5, 0.2
+    te = np.linspace(0.0, T, 12001)
+    res = simulate_spherical(path, te, length=1.0, mass=mass, rho0=[np.sin(th), 0.0, -np.cos(th)])
+    rho, w = res.extra["rho"], res.extra["w"]
+    lv, dl, al = (c[:, 2] for c in path.sample(te))
+    # the multiplier on the constraint manifold (Baumgarte terms vanish there)
+    lam = (rho[:, 2] * -G + np.sum(w * w, axis=1) - dl**2 - lv * al) / np.sum(rho * rho, axis=1)
+    energy = 0.5 * mass * np.sum(w * w, axis=1) + mass * G * rho[:, 2]
+    work = cumulative_trapezoid(-mass * lam * lv * dl, te, initial=0.0)
+    assert np.abs(work).max() > 1.0  # J: the hoist does real work
+    assert np.abs(energy - energy[0] - work).max() < 1e-5 * mass * G  # trapezoid error ~1e-6 J
