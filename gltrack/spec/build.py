@@ -323,8 +323,13 @@ def _matrix(rows: list[list[Any]], params: dict[str, float], shape: tuple[int, i
     return out
 
 
-def estimate_memory(n: int, width: int, support: int, solver: str) -> float:
-    """Bytes a solve on ``n`` samples needs, roughly (measured with ``make bench``)."""
+def estimate_memory(n: int, width: int, support: int, solver: str, time_varying: bool = False) -> float:
+    """Bytes a solve on ``n`` samples needs, roughly (measured with ``make bench``).  A
+    time-varying model adds its per-sample blocks (the banded method keeps every sample's row
+    band, its window and its block: ``2 bw + 1 + 2 support width`` doubles per unknown)."""
+    if time_varying:
+        extra = n * width * (2 * (support // 2) * width + 1 + 2 * support * width) * 8.0
+        return estimate_memory(n, width, support, solver) + extra
     if solver == "sparse":
         # augmented KKT system: ~2 * support * width nonzeros per row, SuperLU fill on top
         return n * width * (support * width * 6 + 100) * 8.0
@@ -436,7 +441,7 @@ def compile_spec(spec: Spec, lines: dict | None = None, source: str = "<spec>", 
     refine = 1
     if not isinstance(spec.weights, AutoWeightsSpec) and mus[-1] > 0 and np.all(np.isfinite(model.A)):
         refine = min(grid_refinement(model.A, model.B, model.C, mus, ref.dt), MAX_GRID_REFINEMENT)
-    need = estimate_memory(n_est * refine, width, support, solver)
+    need = estimate_memory(n_est * refine, width, support, solver, model.kind == "crane3d")
     if not math.isfinite(need) or need > memory_budget:
         count = f"{n_est:,}" if isinstance(n_est, int) else f"{n_est:.3g}"
         raise located_error(source, lines, ("reference", "dt"),
