@@ -52,7 +52,7 @@ from ..errors import GateError, GltrackError
 from ..export.plan import ExportPlan, plan_export
 from ..export.units import Units
 from ..spec.build import compile_spec, parse_spec
-from ..spec.schema import CraneModel, Ros2Options, derivative_order
+from ..spec.schema import Crane3dModel, CraneModel, Ros2Options, derivative_order
 from . import readers
 from .readers import ReadError, ReadStream
 
@@ -259,6 +259,9 @@ def _rest_input(spec, model, y: np.ndarray) -> tuple[np.ndarray, bool]:
     has full column rank)."""
     if isinstance(spec.model, CraneModel):
         return np.asarray(y, dtype=float).copy(), True
+    if isinstance(spec.model, Crane3dModel):  # trolley above the load, rope length height - z
+        y = np.asarray(y, dtype=float)
+        return np.array([y[0], y[1], spec.model.params.height - y[2]]), True
     p, q, r = model.p, model.q, model.r
     K = np.block([[model.A, model.B], [model.C, np.zeros((r, q))]])
     rhs = np.concatenate([np.zeros(p), y])
@@ -267,7 +270,7 @@ def _rest_input(spec, model, y: np.ndarray) -> tuple[np.ndarray, bool]:
 
 
 def _expect(spec, problem, plan: ExportPlan) -> Expect:
-    model, ref = problem.model, problem.reference
+    model, ref = problem.written_model, problem.reference
     W = np.asarray(spec.reference.waypoints, dtype=float)
     cycle = float(plan.cycle)
     samples = _stream_samples(int(ref.n), float(ref.dt), cycle)
@@ -519,7 +522,7 @@ def check_folder(folder: str | Path, fd_tol: float = DEFAULT_FD_TOL) -> GateRepo
         raise GateError(f"{label}: no such output folder")
     raw, spec, problem = _read_spec(folder, label)
     sha = hashlib.sha256(raw).hexdigest()
-    plan = plan_export(spec, problem.model, problem.reference.dt)
+    plan = plan_export(spec, problem.written_model, problem.reference.dt)
     expected = _expected_files(plan)
     problems: list[Problem] = []
     _check_manifest(folder, raw, expected, problems)

@@ -55,3 +55,16 @@ def test_every_format_carries_the_hoist(tmp_path):
     assert "translation: {x: 0.4, y: 0.0, z: 1.1}" in files["multi_dof_trajectory.yaml"]
     end = 0.1 + 1.8
     assert f"{end:.7f}" in files["program.script"].split("servoj")[-2]
+
+
+def test_deployment_gate_passes_every_stream(tmp_path):
+    """`gltrack check` re-reads every stream (the hoist axis included) against the limits and
+    the rest at both ends (trolley above the load, rope length height - z)."""
+    text = BASE.replace("name: crane3d-hoist", "name: gate3d") + \
+        "export:\n  cycle: 0.008\n  formats: [csv, json, cam, ros2, urscript]\n  frame: {offset: [0.4, 0.0, 0.1]}\n"
+    spec = write(tmp_path, text, "gate3d.yaml")
+    r = invoke("compile", spec, "-o", tmp_path / "out", "-q")
+    assert r.code == 0, r.stderr
+    r = invoke("check", tmp_path / "out" / "gate3d")
+    assert r.code == 0, r.stdout + r.stderr
+    assert "6 streams" in r.stdout + r.stderr
