@@ -109,7 +109,9 @@ def _print_verify(result) -> None:
         row("GLS", s, m, "[green]OK[/green]" if m["ok"] else "[red]FAIL[/red]")
     for k, b in doc.get("baselines", {}).items():
         for s, m in b["simulators"].items():
-            label = "nominal GLS" if k == "nominal" else f"{k.upper()} (+{b['shaper']['delay_s']:.3g} s)"
+            label = ("nominal GLS" if k == "nominal" else
+                     f"fixed l = {b['length_m']:.3g} m" if "length_m" in b else
+                     f"{k.upper()} (+{b['shaper']['delay_s']:.3g} s)")
             row(label, s, m, "(baseline)")
     con = _console()
     con.print(t)

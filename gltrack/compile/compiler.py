@@ -20,7 +20,7 @@ from ..spec.build import CompiledSpec
 from .report import build_report
 from .result import CompileResult
 
-__all__ = ["compile_problem", "tracking_metrics"]
+__all__ = ["compile_problem", "tracking_metrics", "hoist_view"]
 
 
 def tracking_metrics(problem: TrackingProblem, sol: Solution) -> dict[str, float]:
@@ -37,6 +37,21 @@ def tracking_metrics(problem: TrackingProblem, sol: Solution) -> dict[str, float
         metrics["max_tilt_deg"] = float(tilt.max())
     return metrics
 
+
+
+def hoist_view(problem: TrackingProblem, sol: Solution) -> tuple[TrackingProblem, Solution]:
+    """A crane3d solution as written: the horizontal motion (solved) and the hoist plan
+    ``l(t)`` (its derivatives in closed form) as three axes xT, yT, l, with the load height
+    ``zL = height - l`` as a fifth state and a third tracked output."""
+    plan, p = problem.hoist, problem.model.params
+    derivs = plan.derivatives(sol.t, len(sol.du))
+    view = problem.written_model
+    x = np.column_stack([sol.x, p["height"] - derivs[0]])
+    lam = np.column_stack([sol.lam, np.zeros(len(sol.t))])
+    du = [np.column_stack([d, derivs[k]]) for k, d in enumerate(sol.du)]
+    out = Solution(sol.t, x, lam, du[0], du, dict(sol.residuals), sol.method, sol.fallback)
+    out.residuals["hoist_blend_min_s"] = float(plan.widths.min()) if len(plan.widths) else 0.0
+    return TrackingProblem(view, problem.reference3, problem.mus, problem.support), out
 
 
 def compile_problem(compiled: CompiledSpec, progress: Callable[[str], None] | None = None,
@@ -67,6 +82,9 @@ def _compile(compiled: CompiledSpec, progress: Callable[[str], None]) -> Compile
         problem, sol = accept_discretisation(problem, sol, compiled.solver)
         if problem.support != support:  # a longer stencil was needed: check its setpoints
             limits = limit_checks(sol.t, sol.du, limit_set(compiled.spec.limits, problem.model.inputs))
+    if problem.hoist is not None:  # crane3d: the hoist joins as the third axis, checked like the others
+        problem, sol = hoist_view(problem, sol)
+        limits = limit_checks(sol.t, sol.du, limit_set(compiled.spec.limits, problem.model.inputs))
     progress("limits")
     axes = problem.model.inputs
     metrics = tracking_metrics(problem, sol)
@@ -75,6 +93,7 @@ def _compile(compiled: CompiledSpec, progress: Callable[[str], None]) -> Compile
     export = prepare_export(compiled.spec, problem, sol)
     if export is not None:
         limits = limits + export.grid_checks
-    res = CompileResult(compiled.name, sol, setpoints, limits, metrics, dict(sol.residuals), export=export)
+    res = CompileResult(compiled.name, sol, setpoints, limits, metrics, dict(sol.residuals), export=export,
+                        view=problem if problem is not compiled.problem else None)
     res.report = build_report(compiled, problem, res, extra)
     return res

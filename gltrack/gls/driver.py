@@ -24,7 +24,7 @@ from ..constants import (
     SOLVERS,
 )
 from ..core.diffmat import apply_derivative
-from ..core.model import grid_refinement, rest_state, uncontrollable_outputs
+from ..core.model import grid_refinement, model_matrices, rest_state, uncontrollable_outputs
 from ..errors import IllPosedError, SolveError
 from .banded import solve_banded
 from .discretise import input_equation_coeffs, kink_corrections, refine_reference, rest_conditions
@@ -112,17 +112,25 @@ def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str,
     ax, al, au = np.abs(x), np.abs(lam), np.abs(u)
     d1x, d1l = apply_derivative(ax, dt, S, 1, absolute=True), apply_derivative(al, dt, S, 1, absolute=True)
     dx = apply_derivative(x, dt, S, 1)
-    fx = x @ A.T + u @ B.T
-    res["dynamics_rel"] = _rel((dx - fx - ker[:, :p])[inner], d1x + ax @ np.abs(A).T + au @ np.abs(B).T)
+    if model.time_varying:  # A(t_k), B(t_k) per sample
+        At, Bt = model_matrices(model, ref.t)
+        def mul(v, M, tr=False):  # noqa: E306 - row k: M_k v_k (tr: M_k^T v_k)
+            return np.einsum("kji,kj->ki" if tr else "kij,kj->ki", M, v)
+    else:
+        At, Bt = A, B
+        def mul(v, M, tr=False):  # noqa: E306
+            return v @ M if tr else v @ M.T
+    fx = mul(x, At) + mul(u, Bt)
+    res["dynamics_rel"] = _rel((dx - fx - ker[:, :p])[inner], d1x + mul(ax, np.abs(At)) + mul(au, np.abs(Bt)))
     dl = apply_derivative(lam, dt, S, 1)
-    fl = -(x @ (C.T @ C)) - lam @ A + ref.xi @ C
+    fl = -(x @ (C.T @ C)) - mul(lam, At, True) + ref.xi @ C
     res["costate_rel"] = _rel((dl - fl - ker[:, p:2 * p])[inner],
-                              d1l + ax @ np.abs(C.T @ C) + al @ np.abs(A) + np.abs(ref.xi) @ np.abs(C))
+                              d1l + ax @ np.abs(C.T @ C) + mul(al, np.abs(At), True) + np.abs(ref.xi) @ np.abs(C))
     terms = [coeffs[k] * du[k] for k in range(2 * m + 1) if coeffs[k]]
-    tl = (-1) ** m * lam @ B
+    tl = (-1) ** m * mul(lam, Bt, True)
     ru = sum(terms) + tl - ker[:, 2 * p:]
     size = sum(abs(coeffs[k]) * (apply_derivative(au, dt, S, k, absolute=True) if k else au)
-               for k in range(2 * m + 1) if coeffs[k]) + al @ np.abs(B)
+               for k in range(2 * m + 1) if coeffs[k]) + mul(al, np.abs(Bt), True)
     res["input_rel"] = _rel(ru[m:n - m], size)
     rc = rest_conditions(problem)
     bc = [x[0] - rc.x0, x[-1] - rc.xf, u[0] - rc.u0, u[-1] - rc.uf]

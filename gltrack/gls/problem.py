@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..constants import DEFAULT_SUPPORT
-from ..core.model import LinearModel
+from ..core.hoist import HoistPlan
+from ..core.model import LinearModel, crane3d_view
 from ..core.reference import Reference
 
 __all__ = ["TrackingProblem", "Solution"]
@@ -26,10 +27,25 @@ class TrackingProblem:
     reference: Reference
     mus: tuple[float, ...]
     support: int = DEFAULT_SUPPORT
+    #: a crane hoisting while it travels (``crane3d``): the hoist plan ``l(t)``, planned before
+    #: the solve, and the 3-D reference (xL, yL, zL); ``model``/``reference`` are then the
+    #: horizontal motion's (the time-varying model and the xL, yL columns)
+    hoist: HoistPlan | None = None
+    reference3: Reference | None = None
 
     @property
     def m(self) -> int:
         return len(self.mus)
+
+    @property
+    def written_model(self) -> LinearModel:
+        """The model the written files follow: ``model``, or for crane3d the three-axis view
+        (inputs xT, yT, l; states with zL; outputs xL, yL, zL) at the mean rope length."""
+        if self.hoist is None:
+            return self.model
+        p = self.model.params
+        lmean = float(np.mean(self.hoist.length(self.reference.t)))
+        return crane3d_view(lmean, p["height"], p["mass"], p["damping"], p["gravity"])
 
 
 @dataclass
