@@ -58,12 +58,15 @@ def test_sigkill_at_random_moments_leaves_only_complete_sets(tmp_path):
     rng = random.Random(7)
     out = tmp_path / "out"
     env = dict(os.environ, PYTHONPATH=str(ROOT))  # for the killed runs (Popen: they must run in the background)
-    # time one full run, to spread the kills over it
-    specs = _specs(tmp_path, rng)
-    t0 = time.monotonic()
-    r = run_cli("compile", *specs, "--out", out, "-q", timeout=120)
-    assert r.code == 0, r.stderr
-    full = time.monotonic() - t0
+    # time full runs, to spread the kills over one: the faster of two (the first pays cold
+    # caches, and on a loaded machine one slow timing made most later runs finish unkilled)
+    full = float("inf")
+    for _ in range(2):
+        specs = _specs(tmp_path, rng)
+        t0 = time.monotonic()
+        r = run_cli("compile", *specs, "--out", out, "-q", timeout=120)
+        assert r.code == 0, r.stderr
+        full = min(full, time.monotonic() - t0)
     killed = finished = 0
     stale_seen = 0
     for rnd in range(KILL_ROUNDS):
@@ -72,7 +75,7 @@ def test_sigkill_at_random_moments_leaves_only_complete_sets(tmp_path):
         p = subprocess.Popen([sys.executable, "-m", "gltrack", "compile", *map(str, specs), "--out", str(out), "-q",
                               *jobs], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                              start_new_session=True)
-        time.sleep(rng.uniform(0.2, 1.1) * full)
+        time.sleep(rng.uniform(0.1, 1.0) * full)
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)  # the compiler and its workers
             killed += 1
