@@ -142,8 +142,11 @@ def _wrong_type(draw, d):
 
 
 def _missing_key(draw, d):
-    req = [("model",), ("reference",), ("weights",), ("model", "type"), ("reference", "dt"),
+    req = [("model",), ("reference",), ("model", "type"), ("reference", "dt"),
            ("reference", "dwell"), ("reference", "waypoints"), ("reference", "speeds")]
+    lim = d.get("limits") or {}
+    if not any(k in lim for k in ("velocity", "acceleration", "jerk", "position")):
+        req.append(("weights",))  # with limits, no weights means weights: auto (valid)
     if d["model"]["type"] == "crane2d":
         req += [("model", "params"), ("model", "params", "length"), ("model", "params", "mass")]
     else:
