@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -67,6 +68,10 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
                            check_values=robust.check_values)
         sol = res.solution
         checks = limit_checks(sol.t, sol.du, lset)
+        # the largest of the scenarios' equality-constrained KKT estimates (each scenario's
+        # dynamics and rest conditions, as for hard limits)
+        sol.residuals["condition_estimate"] = max(
+            kkt_condition_estimate(replace(problem, model=m), lset) for m in robust.models)
         extra["robust"] = {"params": {nm: robust.nominal[nm] for nm in robust.names}, **res.report()}
         return problem, sol, checks, extra
     if getattr(w, "mode", None) == "auto":
