@@ -18,7 +18,7 @@ from typer.core import TyperCommand, TyperGroup
 from .._version import __version__
 from ..constants import COMMAND_LINE, SOLVERS
 from ..errors import ExitStatus, GateError, GltrackError, SpecError
-from .console import describe_error, error_line
+from .console import describe_error, error_line, failure_status
 from .verify_cmds import register as register_verify
 from .verify_cmds import verify_after_compile
 
@@ -225,15 +225,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(rv) if isinstance(rv, int) else 0
     except SystemExit as exc:  # typer.Exit in standalone_mode=False returns; keep for safety
         return int(exc.code or 0)
-    except GltrackError as exc:
-        if _state["traceback"]:
-            raise
-        error_line(describe_error(exc))
-        return int(exc.exit_status)
-    except KeyboardInterrupt:
-        error_line("interrupted")
-        return 130
-    except Exception as exc:  # click usage errors and friends
+    except (GltrackError, KeyboardInterrupt) as exc:
+        return failure_status(exc, bool(_state["traceback"]))
+    except Exception as exc:  # noqa: BLE001 - click usage errors and friends; anything else: one line
         # typer >= 0.2x vendors click (typer._click) and may come without click itself, so
         # usage errors are recognised by their interface, not their class
         if callable(getattr(exc, "show", None)) and isinstance(getattr(exc, "exit_code", None), int):
@@ -242,10 +236,7 @@ def main(argv: list[str] | None = None) -> int:
         if type(exc).__name__ == "Abort":
             error_line("aborted")
             return 130
-        if _state["traceback"]:
-            raise
-        error_line(f"internal error: {type(exc).__name__}: {exc} (run with --traceback for details)")
-        return int(ExitStatus.SOLVE_FAILED)
+        return failure_status(exc, bool(_state["traceback"]))
 
 
 def run() -> None:

@@ -7,7 +7,7 @@ import sys
 import threading
 import time
 
-__all__ = ["error_line", "warning_line", "describe_error", "StageLine", "PROGRESS_AFTER_S"]
+__all__ = ["error_line", "warning_line", "describe_error", "failure_status", "StageLine", "PROGRESS_AFTER_S"]
 
 #: a compile shows its stage on a terminal once it has run this long (seconds;
 #: ``GLTRACK_PROGRESS_AFTER`` overrides it, for tests)
@@ -28,6 +28,24 @@ def describe_error(exc) -> str:
     if isinstance(exc, OptionError):
         return f"{COMMAND_LINE}: --{exc.option.replace('_', '-')}: {exc.message}"
     return str(exc)
+
+
+def failure_status(exc: BaseException, traceback: bool) -> int:
+    """The exit status of an error that ended a command, after its one line on stderr: a
+    library error's own status, 130 for an interrupt, 3 for anything else (an internal
+    error).  With ``traceback`` (``--traceback``) the error is raised again instead."""
+    from ..errors import ExitStatus, GltrackError
+
+    if isinstance(exc, KeyboardInterrupt):
+        error_line("interrupted")
+        return 130
+    if traceback:
+        raise exc
+    if isinstance(exc, GltrackError):
+        error_line(describe_error(exc))
+        return int(exc.exit_status)
+    error_line(f"internal error: {type(exc).__name__}: {exc} (run with --traceback for details)")
+    return int(ExitStatus.SOLVE_FAILED)
 
 
 def error_line(msg: object, write: bool = True) -> str:

@@ -16,8 +16,7 @@ import os
 import sys
 from pathlib import Path
 
-from ..errors import ExitStatus, GltrackError
-from .console import describe_error, error_line
+from .console import failure_status
 
 __all__ = ["main", "run", "app_module", "parse_compile", "VALUE_OPTIONS", "FLAG_OPTIONS"]
 
@@ -96,19 +95,8 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "1")
     try:
         return _compile(opts)
-    except GltrackError as exc:
-        if opts["traceback"]:
-            raise
-        error_line(describe_error(exc))
-        return int(exc.exit_status)
-    except KeyboardInterrupt:
-        error_line("interrupted")
-        return 130
-    except Exception as exc:  # noqa: BLE001 - one line, as the typer path does
-        if opts["traceback"]:
-            raise
-        error_line(f"internal error: {type(exc).__name__}: {exc} (run with --traceback for details)")
-        return int(ExitStatus.SOLVE_FAILED)
+    except (Exception, KeyboardInterrupt) as exc:  # noqa: BLE001 - one line, as the typer path does
+        return failure_status(exc, opts["traceback"])
 
 
 def run() -> None:
