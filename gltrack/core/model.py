@@ -26,6 +26,8 @@ __all__ = [
     "rest_state",
     "uncontrollable_outputs",
     "grid_refinement",
+    "independent_parts",
+    "sub_model",
 ]
 
 
@@ -290,3 +292,75 @@ def grid_refinement(A: np.ndarray, B: np.ndarray, C: np.ndarray, mus: tuple[floa
     if not math.isfinite(ratio) or ratio > 1e9:
         return 10**9  # beyond any refinement
     return max(1, math.ceil(ratio - 1e-9))
+
+
+def independent_parts(model: LinearModel, t: np.ndarray | None = None) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The model split into parts that share no signal: ``[(states, inputs, outputs)]`` index
+    arrays, one per connected component of the graph whose edges are the nonzero entries of
+    ``A`` (state-state), ``B`` (state-input) and ``C`` (output-state); for a time-varying
+    model, of ``A(t), B(t)`` at any of the times ``t``.
+
+    The tracking cost is a sum over outputs and over inputs (the weights ``mu_j`` multiply
+    each input's own derivatives), so the optimal tracking problem of such a model is the
+    independent problems of its parts, exactly: a two-axis crane is two one-axis cranes.
+    One part (the whole model) where a part would have no input or no tracked output
+    (those are refused or decided by the whole-model checks)."""
+    p, q, r = model.p, model.q, model.r
+    whole = [(np.arange(p), np.arange(q), np.arange(r))]
+    if p + q + r == 0:
+        return whole
+    A, B = np.abs(model.A), np.abs(model.B)
+    if model.schedule is not None and t is not None and len(t):
+        t = np.asarray(t, dtype=float)
+        A, B = A.copy(), B.copy()
+        for lo in range(0, len(t), 65536):  # bounded temporaries for long grids
+            At, Bt = model.schedule(t[lo:lo + 65536])
+            A = np.maximum(A, np.abs(At).max(axis=0))
+            B = np.maximum(B, np.abs(Bt).max(axis=0))
+    parent = list(range(p + q + r))  # nodes: states 0..p-1, inputs p..p+q-1, outputs p+q..
+
+    def find(a: int) -> int:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    def join(a: int, b: int) -> None:
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+
+    for i, j in zip(*np.nonzero(A)):
+        join(int(i), int(j))
+    for i, j in zip(*np.nonzero(B)):
+        join(int(i), p + int(j))
+    for o, i in zip(*np.nonzero(model.C)):
+        join(p + q + int(o), int(i))
+    roots = sorted({find(a) for a in range(p + q + r)})
+    if len(roots) < 2:
+        return whole
+    labels = np.array([find(a) for a in range(p + q + r)])
+    parts = []
+    for root in roots:
+        idx = np.nonzero(labels == root)[0]
+        s, i, o = idx[idx < p], idx[(idx >= p) & (idx < p + q)] - p, idx[idx >= p + q] - p - q
+        if not len(i) or not len(o):
+            return whole
+        parts.append((s, i, o))
+    return parts
+
+
+def sub_model(model: LinearModel, states: np.ndarray, inputs: np.ndarray, outputs: np.ndarray) -> LinearModel:
+    """The model restricted to a part of :func:`independent_parts` (its schedule too)."""
+    s, i, o = (np.asarray(v, dtype=int) for v in (states, inputs, outputs))
+    schedule = None
+    if model.schedule is not None:
+        full = model.schedule
+
+        def schedule(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            At, Bt = full(t)
+            return At[:, s][:, :, s], Bt[:, s][:, :, i]
+
+    return LinearModel(model.A[np.ix_(s, s)], model.B[np.ix_(s, i)], model.C[np.ix_(o, s)],
+                       tuple(model.states[k] for k in s), tuple(model.inputs[k] for k in i),
+                       tuple(model.outputs[k] for k in o), model.kind, dict(model.params), schedule)

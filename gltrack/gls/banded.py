@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import os
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg import lapack
@@ -53,7 +53,7 @@ from .discretise import input_equation_coeffs, kink_corrections, rest_conditions
 from .problem import TrackingProblem
 
 __all__ = ["solve_banded", "solve_banded_system", "BandedSystem", "banded_system", "STORE_BUDGET",
-           "CHUNK_SAMPLES"]
+           "CHUNK_SAMPLES", "Factors", "defect_correction", "FACTOR_BUDGET"]
 
 #: bytes of upper factors kept for the back substitution before chunks are recomputed (896 MiB:
 #: a compile of n = 1e6 samples stays under 1.5 GB in all)
@@ -62,6 +62,9 @@ STORE_BUDGET = int(float(os.environ.get(BANDED_STORE_ENV, "896")) * 2**20)
 POOL_BYTES = int(float(os.environ.get("GLTRACK_BANDED_POOL_MB", "256")) * 2**20)
 #: rows per block of the residual product (bounds its temporary to about 4 MB)
 MATVEC_ROWS = 8192
+#: bytes a whole factorisation may take to be kept for further solves (:class:`Factors`);
+#: beyond it the factor-and-solve sweep stores only upper factors (``STORE_BUDGET``)
+FACTOR_BUDGET = int(float(os.environ.get("GLTRACK_BANDED_FACTOR_MB", "192")) * 2**20)
 #: samples per chunk (the last chunk takes the remainder)
 CHUNK_SAMPLES = 512
 #: iterative refinement where the componentwise backward error exceeds this
@@ -97,6 +100,8 @@ class BandedSystem:
     #: window form ``(n, w, support w)`` (rows of special samples are overridden by ``special``)
     rows: np.ndarray | None = None
     windows: np.ndarray | None = None
+    #: ``(n, w)`` weights of the rows (``K = diag(row_scale) G diag(col_scale)``, ``G`` unscaled)
+    row_scale: np.ndarray | None = None
 
     def has_special(self, lo: int, hi: int) -> bool:
         """Whether any row at positions ``lo .. hi-1`` belongs to a special sample."""
@@ -362,12 +367,14 @@ def banded_system(problem: TrackingProblem, kinks: np.ndarray | None = None) -> 
     for (k, r), v in rhs_fix.items():
         f[k, r] = v
     f *= rw
+    row_scale = np.array(rw)
     for k in specials:
         band, rwk, _ = to_band(k, blocks[k], 2 * bw)
         special[k] = band
         f[k] = f[k] / rw[k] * rwk
+        row_scale[k] = rwk
     return BandedSystem(n, w, bw, S, interior, window.reshape(w, S * w), special, f.ravel(),
-                        col_scale, rows, windows)
+                        col_scale, rows, windows, row_scale)
 
 
 def _varying_bands(varying: np.ndarray, col_scale: np.ndarray, half: int, bw: int):
@@ -403,19 +410,10 @@ def _workspace(name: str, rows: int, cols: int) -> np.ndarray:
     return buf[:, :cols]
 
 
-def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pend_rhs,
-                  last: bool, slot: str, f: np.ndarray, y_known: np.ndarray | None = None):
-    """Eliminate the unknowns ``a .. b-1`` (all unknowns to the end when ``last``).
-
-    ``pend`` (``bw x 2bw``) and ``pend_rhs`` are the rows left by the previous chunk (entry
-    ``[i, j]`` multiplies unknown ``a + j``; row ``i`` is zero beyond ``j = bw + i``).
-    Returns ``(lu, coupling, y, next_pend, next_rhs, min_pivot)``: ``lu[:kl + ku + 1, :c]``
-    is the chunk's upper factor in band storage (``lu`` lives in the work array ``slot``),
-    ``coupling`` its block on the next ``2 bw`` unknowns, ``y`` the transformed
-    right-hand side of its rows.  With ``y_known`` (the ``y`` of the first factorisation of
-    this chunk: a refactorisation for the back substitution) the right-hand side and the
-    left-over rows are not computed again (``next_pend``, ``next_rhs`` are None).
-    """
+def _chunk_lu(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, last: bool, slot: str):
+    """``dgbtrf`` of the chunk eliminating the unknowns ``a .. b-1`` (all to the end when
+    ``last``), with the rows ``pend`` left by the previous chunk on top; returns
+    ``(lu, ipiv, m, ncol, c, min_pivot)`` (``lu`` lives in the work array ``slot``)."""
     N, bw = sysm.n * sysm.w, sysm.bw
     npend = 0 if pend is None else pend.shape[0]
     row_hi = N if last else b + bw
@@ -434,27 +432,27 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
         raise IllPosedError(
             "the discretised tracking problem is singular (zero pivot): the tracked outputs "
             "cannot be moved by the inputs, or the weights leave the input undetermined")
-    min_piv = float(np.abs(lu[kd, :c]).min())
-    if y_known is not None:
-        return lu, _coupling(lu, kd, c, ncol), y_known, None, None, min_piv
-    rhs = f[a:row_hi].copy()
-    if npend:
-        rhs[:npend] = pend_rhs
-    # forward substitution of the right-hand side, L^-1 P rhs: dgbtrs with U = I
+    return lu, ipiv, m, ncol, c, float(np.abs(lu[kd, :c]).min())
+
+
+def _forward(lu: np.ndarray, kl: int, kd: int, ipiv: np.ndarray, m: int, rhs: np.ndarray) -> np.ndarray:
+    """``L^-1 P rhs`` with the chunk's lower factor (``dgbtrs`` with ``U = I``)."""
     L = _workspace("L%d" % kl, 2 * kl + 1, m)
     if L[kl, 0] != 1.0 or L[kl, m - 1] != 1.0:  # (a fresh work array: U = I)
         L[:kl] = 0.0
         L[kl] = 1.0
-    L[kl + 1:] = lu[kd + 1:, :m]
+    L[kl + 1:] = lu[kd + 1:kd + 1 + kl, :m]
     y, _ = lapack.dgbtrs(L, kl, 0, rhs[:, None], ipiv[:m], overwrite_b=1)
-    y = y[:, 0]
-    if last:
-        return lu, None, y, None, None, min_piv
-    coup = _coupling(lu, kd, c, ncol)
+    return y[:, 0]
+
+
+def _leftover(lu: np.ndarray, kd: int, c: int, m: int, ncol: int, bw: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rows ``c .. m-1`` left over by a chunk, fitted into the next chunk's band:
+    ``(P2, Q^T)`` (rows ``P2``; their right-hand side is ``Q^T y[c:m]``)."""
     nc = ncol - c
-    # The rows c..m-1 are left over: dgbtrf went on eliminating columns c..m-1 among them,
-    # which only replaced them by an equivalent set (unit lower triangular combinations,
-    # rhs alike).  They are U22 (row i: unknowns b+i .. b+2bw-1) with rhs y[c:m].
+    # dgbtrf went on eliminating columns c..m-1 among these rows, which only replaced them by
+    # an equivalent set (unit lower triangular combinations, rhs alike).  They are U22
+    # (row i: unknowns b+i .. b+2bw-1) with rhs y[c:m].
     nb = m - c
     ri = np.arange(nb)[:, None]
     cj = np.arange(nc)[None, :]
@@ -465,11 +463,38 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
     # fit them into the next chunk's band: orthogonal Q with Q^T X[:, bw:2bw] lower
     # triangular (a QL factorisation), so row i reaches unknown b + bw + i at most
     Qf, _ = np.linalg.qr(X[::-1, bw:2 * bw][:, ::-1])
-    Q = Qf[::-1, ::-1]
-    P2 = Q.T @ X
+    QT = Qf[::-1, ::-1].T
+    P2 = QT @ X
     iu = np.triu_indices(nb, 1, bw)
     P2[iu[0], bw + iu[1]] = 0.0
-    return lu, coup, y[:c], P2, Q.T @ y[c:m], min_piv
+    return P2, QT
+
+
+def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pend_rhs,
+                  last: bool, slot: str, f: np.ndarray, y_known: np.ndarray | None = None):
+    """Eliminate the unknowns ``a .. b-1`` (all unknowns to the end when ``last``).
+
+    ``pend`` (``bw x 2bw``) and ``pend_rhs`` are the rows left by the previous chunk (entry
+    ``[i, j]`` multiplies unknown ``a + j``; row ``i`` is zero beyond ``j = bw + i``).
+    Returns ``(lu, coupling, y, next_pend, next_rhs, min_pivot)``: ``lu[:kl + ku + 1, :c]``
+    is the chunk's upper factor in band storage (``lu`` lives in the work array ``slot``),
+    ``coupling`` its block on the next ``2 bw`` unknowns, ``y`` the transformed
+    right-hand side of its rows.  With ``y_known`` (the ``y`` of the first factorisation of
+    this chunk: a refactorisation for the back substitution) the right-hand side and the
+    left-over rows are not computed again (``next_pend``, ``next_rhs`` are None).
+    """
+    lu, ipiv, m, ncol, c, min_piv = _chunk_lu(sysm, a, b, kl, ku, pend, last, slot)
+    kd = kl + ku
+    if y_known is not None:
+        return lu, _coupling(lu, kd, c, ncol), y_known, None, None, min_piv
+    rhs = f[a:a + m].copy()
+    if pend is not None and pend.shape[0]:
+        rhs[:pend.shape[0]] = pend_rhs
+    y = _forward(lu, kl, kd, ipiv, m, rhs)
+    if last:
+        return lu, None, y, None, None, min_piv
+    P2, QT = _leftover(lu, kd, c, m, ncol, sysm.bw)
+    return lu, _coupling(lu, kd, c, ncol), y[:c], P2, QT @ y[c:m], min_piv
 
 
 def _coupling(lu: np.ndarray, kd: int, c: int, ncol: int) -> np.ndarray:
@@ -627,6 +652,86 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndar
     return y, min_piv, recomputed
 
 
+class Factors:
+    """The whole factorisation of a :class:`BandedSystem`, kept for further right-hand sides:
+    per chunk the lower factor and pivots (the forward sweep), the orthogonal transformation
+    of its left-over rows and the upper factor with its coupling (the back substitution).
+    Built where it fits :data:`FACTOR_BUDGET`; a solve then costs two triangular sweeps
+    instead of a factorisation, which makes iterative refinement and the defect correction of
+    the error estimate (:func:`defect_correction`) cheap."""
+
+    def __init__(self, sysm: BandedSystem, plan):
+        self.sysm, self.plan = sysm, plan
+        self.chunks: list[tuple] = []
+        self.min_pivot = np.inf
+        pend = None
+        nchunks = len(plan)
+        for i, (a, b, kl, ku) in enumerate(plan):
+            last = i == nchunks - 1
+            lu, ipiv, m, ncol, c, mp = _chunk_lu(sysm, a, b, kl, ku, pend, last, "last" if last else "ab0")
+            self.min_pivot = min(self.min_pivot, mp)
+            if self.min_pivot < PIVOT_TOL:
+                raise IllPosedError(
+                    "the discretised tracking problem is singular (pivot %.1e): the tracked "
+                    "outputs cannot be moved by the inputs, or the weights leave the input "
+                    "undetermined" % self.min_pivot)
+            kd = kl + ku
+            lower = np.array(lu[kd + 1:kd + 1 + kl, :m], order="F")
+            band = lu[:kd + 1, :c]
+            top = int(np.argmax(band.any(axis=1)))  # leading all-zero superdiagonals are not kept
+            upper = np.array(band[top:], order="F")
+            npend = 0 if pend is None else pend.shape[0]
+            if last:
+                self.chunks.append((a, m, c, kl, npend, lower, ipiv[:m].copy(), upper, kd - top, None, None))
+            else:
+                pend, QT = _leftover(lu, kd, c, m, ncol, sysm.bw)
+                self.chunks.append((a, m, c, kl, npend, lower, ipiv[:m].copy(), upper, kd - top,
+                                    _coupling(lu, kd, c, ncol), QT))
+
+    @property
+    def nbytes(self) -> int:
+        return sum(ch[5].nbytes + ch[7].nbytes + (ch[10].nbytes + ch[9].nbytes if ch[9] is not None else 0)
+                   for ch in self.chunks)
+
+    def solve(self, f: np.ndarray) -> np.ndarray:
+        """``K^-1 f`` (scaled unknowns ``y``)."""
+        N = self.sysm.n * self.sysm.w
+        ys = []
+        pend_rhs = None
+        for a, m, c, kl, npend, lower, ipiv, _, _, _, QT in self.chunks:
+            rhs = f[a:a + m].copy()
+            if npend:
+                rhs[:npend] = pend_rhs
+            L = _workspace("L%d" % kl, 2 * kl + 1, m)
+            if L[kl, 0] != 1.0 or L[kl, m - 1] != 1.0:  # (a fresh work array: U = I)
+                L[:kl] = 0.0
+                L[kl] = 1.0
+            L[kl + 1:] = lower
+            y, _ = lapack.dgbtrs(L, kl, 0, rhs[:, None], ipiv, overwrite_b=1)
+            y = y[:, 0]
+            if QT is None:
+                ys.append(y)
+            else:
+                ys.append(y[:c])
+                pend_rhs = QT @ y[c:m]
+        out = np.empty(N)
+        for (a, m, c, kl, npend, lower, ipiv, upper, kt, coup, QT), yv in zip(self.chunks[::-1], ys[::-1]):
+            if coup is not None:
+                b = a + c
+                yv = yv.copy()
+                yv[c - coup.shape[0]:] -= coup @ out[b:b + coup.shape[1]]
+            out[a:a + c] = _usolve(upper, kt, c, yv)
+        if not np.all(np.isfinite(out)):
+            raise SolveError("the banded solve produced non-finite values")
+        return out
+
+
+def factor_bytes(sysm: BandedSystem, plan) -> int:
+    """About the bytes :class:`Factors` keeps for ``sysm`` (upper factors at their full band)."""
+    return sum((kl + (2 * sysm.bw if i == len(plan) - 1 else min(kl, sysm.bw)) + ku + 1) * (b - a) * 8
+               for i, (a, b, kl, ku) in enumerate(plan))
+
+
 def _keep_from(plan, rows: int, budget: int) -> int:
     """The first chunk whose factor is kept: the last chunks (not the final two, which keep
     theirs in their work arrays) whose ``rows x columns`` factors fit ``budget`` bytes."""
@@ -639,20 +744,65 @@ def _keep_from(plan, rows: int, budget: int) -> int:
     return keep
 
 
-def solve_banded(problem: TrackingProblem, kinks: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, float]]:
+def solve_banded(problem: TrackingProblem, kinks: np.ndarray | None = None,
+                 estimate_support: int | None = None) -> tuple[np.ndarray, dict[str, float]]:
     """Solve the GLS system with the chunked banded LU (see the module docstring).
 
     Returns ``z`` (time-major ``[x, lambda, u]`` per sample) and solver figures: the relative
     residual of the scaled square system, the smallest pivot, the chunk counts and the
     number of refinement steps.  Where the residual exceeds ``REFINE_ABOVE`` (an
-    ill-conditioned system: high derivative orders, long stencils) one step of iterative
-    refinement is taken, at the cost of a second sweep.
+    ill-conditioned system: high derivative orders, long stencils) iterative refinement is
+    applied (a second sweep, or, with the factors kept, two triangular solves).
+
+    ``estimate_support``: also run :func:`defect_correction` towards the solution with that
+    stencil support, where the factors are kept; its figures join the returned ones
+    (``defect_u_change``: the largest change of the inputs, ``defect_u_second``: that of a
+    second step, ``defect_support``).
     """
-    return solve_banded_system(banded_system(problem, kinks))
+    sysm = banded_system(problem, kinks)
+    z, info, factors = _solve_system(sysm)
+    if estimate_support is not None and factors is not None:
+        other = banded_system(replace(problem, support=estimate_support))
+        first, second = defect_correction(factors, sysm, other, z, slice(2 * problem.model.p, None))
+        info.update(defect_u_change=first, defect_u_second=second, defect_support=float(estimate_support))
+    return z, info
+
+
+def defect_correction(factors: Factors, sysm: BandedSystem, other: BandedSystem, z: np.ndarray,
+                      watch: slice) -> tuple[float, float]:
+    """How much the solution changes from ``sysm``'s (``z``) to ``other``'s (the same
+    equations with another stencil support), by defect correction with ``sysm``'s kept
+    factors: one step ::
+
+        dz = C K^-1 R (h' - G' z)
+
+    (``G' z = h'`` the other system unscaled, ``K = R G C`` this one scaled) is the change to
+    first order: the two discretisations differ by their truncation errors, so the step
+    misses the change only by ``K^-1 (G' - G) dz``, second order in them.  Returns the
+    largest ``|dz|`` of the signals ``watch`` (columns of a sample's ``w``) and that of a
+    second step (what the first one missed, where the iteration contracts: a check, not a
+    refinement; on stencils that differ by O(1) on the fastest modes the iteration does not
+    converge to ``other``'s solution, and its later steps grow from roundoff).  A step costs a
+    residual product and two triangular sweeps instead of a factorisation."""
+    n, w = sysm.n, sysm.w
+    cs, cs2 = np.tile(sysm.col_scale, n), np.tile(other.col_scale, n)
+    rw, rw2 = sysm.row_scale.ravel(), other.row_scale.ravel()
+    sizes = []
+    for _ in range(2):
+        rho = (other.f - other.matvec(z / cs2)) / rw2  # the other system's unscaled residual
+        dz = cs * factors.solve(rw * rho)
+        z = z + dz
+        sizes.append(float(np.abs(dz.reshape(n, w)[:, watch]).max()) if n else 0.0)
+    return sizes[0], sizes[1]
 
 
 def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float]]:
     """Factor and solve an assembled :class:`BandedSystem` (see :func:`solve_banded`)."""
+    z, info, _ = _solve_system(sysm)
+    return z, info
+
+
+def _solve_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float], Factors | None]:
     n, w, bw = sysm.n, sysm.w, sysm.bw
     plan = _plan(n, w, bw, sysm.support)
     nchunks = len(plan)
@@ -667,14 +817,27 @@ def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float
         comp = np.abs(r) / np.maximum(sysm.matvec(y, absolute=True) + af, 1e-300)
         return r, float(np.linalg.norm(r) / fnorm), float(back), float(comp.max())
 
-    y, min_piv, recomputed = _pass(sysm, plan, sysm.f, STORE_BUDGET)
+    factors = None
+    recomputed = 0
+    if factor_bytes(sysm, plan) <= FACTOR_BUDGET:
+        factors = Factors(sysm, plan)
+        min_piv = factors.min_pivot
+        y = factors.solve(sysm.f)
+
+        def again(r):
+            return factors.solve(r)
+    else:
+        y, min_piv, recomputed = _pass(sysm, plan, sysm.f, STORE_BUDGET)
+
+        def again(r):
+            return _pass(sysm, plan, r, STORE_BUDGET)[0]
     res, res_rel, back, comp = figures(y)
     steps = 0
     # LU with partial pivoting is normwise backward stable; a componentwise backward error
     # above REFINE_ABOVE (signals of very different sizes in one row) is cured by iterative
-    # refinement in working precision (Skeel 1980): at most two more sweeps
+    # refinement in working precision (Skeel 1980): at most two more solves
     while comp > REFINE_ABOVE and steps < 2:
-        dy, _, _ = _pass(sysm, plan, res, STORE_BUDGET)
+        dy = again(res)
         r2, rr2, b2, c2 = figures(y + dy)
         if not c2 < comp:
             break
@@ -692,4 +855,4 @@ def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float
         "refinement_steps": float(steps),
     }
     z = (y.reshape(n, w) * sysm.col_scale[None, :]).ravel()
-    return z, info
+    return z, info, factors

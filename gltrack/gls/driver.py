@@ -24,7 +24,14 @@ from ..constants import (
     SOLVERS,
 )
 from ..core.diffmat import apply_derivative
-from ..core.model import grid_refinement, model_matrices, rest_state, uncontrollable_outputs
+from ..core.model import (
+    grid_refinement,
+    independent_parts,
+    model_matrices,
+    rest_state,
+    sub_model,
+    uncontrollable_outputs,
+)
 from ..errors import IllPosedError, SolveError
 from .banded import solve_banded
 from .discretise import input_equation_coeffs, kink_corrections, refine_reference, rest_conditions
@@ -39,8 +46,19 @@ METHODS = dict(zip(SOLVERS, (solve_banded, solve_sparse)))
 DEFAULT_METHOD = SOLVERS[0]
 
 
-def solve(problem: TrackingProblem, method: str | None = None) -> Solution:
+def solve(problem: TrackingProblem, method: str | None = None, split: bool = True,
+          estimate: bool = False) -> Solution:
     """Solve the GLS problem and unpack the named signals, with residual figures.
+
+    A model made of parts that share no signal (:func:`~gltrack.core.model.independent_parts`:
+    the axes of a gantry or of a crane) is solved part by part, which is exact (the cost and
+    the dynamics separate) and, the banded cost growing with the cube of the signals per
+    sample, about ``k^2`` times cheaper for ``k`` equal parts; ``split=False`` solves the
+    coupled system (``residuals["independent_parts"]`` says how many were solved).
+
+    ``estimate``: where the method can, also find by defect correction with the kept factors
+    how much the inputs change with the stencil two points longer
+    (``residuals["defect_u_change"]``, for :func:`accept_discretisation`).
 
     Where the grid is too coarse for the optimal motion (:func:`~gltrack.core.model.grid_refinement`)
     the problem is solved on a grid ``k`` times finer and every ``k``-th sample returned
@@ -50,6 +68,10 @@ def solve(problem: TrackingProblem, method: str | None = None) -> Solution:
     if method not in METHODS:
         raise ValueError(f"unknown solver {method!r}; choose one of {sorted(METHODS)}")
     model, ref = problem.model, problem.reference
+    if split:
+        parts = independent_parts(model, ref.t)
+        if len(parts) > 1:
+            return _solve_parts(problem, parts, method, estimate)
     k = grid_refinement(model.A, model.B, model.C, problem.mus, ref.dt)
     if k > MAX_GRID_REFINEMENT:
         raise SolveError(
@@ -58,7 +80,7 @@ def solve(problem: TrackingProblem, method: str | None = None) -> Solution:
             f"(at most {MAX_GRID_REFINEMENT}); use dt <= {LAMBDA_DT_MAX * ref.dt * MAX_GRID_REFINEMENT / k:.3g} s "
             "or larger weights")
     if k > 1:
-        fine = solve(replace(problem, reference=refine_reference(ref, k)), method)
+        fine = solve(replace(problem, reference=refine_reference(ref, k)), method, estimate=estimate)
         res = dict(fine.residuals, grid_refinement=float(k))
         return Solution(ref.t, fine.x[::k].copy(), fine.lam[::k].copy(), fine.u[::k].copy(),
                         [d[::k].copy() for d in fine.du], res, fine.method)
@@ -71,12 +93,67 @@ def solve(problem: TrackingProblem, method: str | None = None) -> Solution:
     shifted = replace(problem, reference=replace(problem.reference, xi=problem.reference.xi - xi0))
     # the kink corrections of the right-hand side: computed once, for the method and the residuals
     kinks = kink_corrections(shifted, None, input_equation_coeffs(problem.mus))
-    z, info = METHODS[method](shifted, kinks=kinks)
+    other = _estimate_support(problem) if estimate and method == "banded" else None
+    if other is None:
+        z, info = METHODS[method](shifted, kinks=kinks)
+    else:
+        z, info = solve_banded(shifted, kinks=kinks, estimate_support=other)
     sol = unpack(shifted, z, method, info, kinks=kinks)
     sol.x += x_c
     sol.u += u_c
     sol.du[0] = sol.u
     return sol
+
+
+#: the figures of the defect-correction estimate (:func:`solve` with ``estimate``)
+_DEFECT_FIGURES = ("defect_u_change", "defect_u_second", "defect_support")
+#: residual figures that combine as a minimum (the others: maximum; counts: sum) over parts
+_MIN_FIGURES = ("min_pivot",)
+_SUM_FIGURES = ("chunks", "recomputed_chunks")
+
+
+def _estimate_support(problem: TrackingProblem) -> int | None:
+    """The support :func:`accept_discretisation` compares ``problem.support`` with first."""
+    other = problem.support + 2
+    return other if other <= MAX_SUPPORT else None
+
+
+def _solve_parts(problem: TrackingProblem, parts, method: str, estimate: bool) -> Solution:
+    """:func:`solve` of each independent part, merged into the whole model's signals."""
+    model, ref = problem.model, problem.reference
+    n = ref.n
+    x, lam, u = np.zeros((n, model.p)), np.zeros((n, model.p)), np.zeros((n, model.q))
+    du: list[np.ndarray] = []
+    res: dict[str, float] = {}
+    every_estimate = True
+    for s, i, o in parts:
+        kj = None if ref.kink_jumps is None else ref.kink_jumps[:, o]
+        sub = replace(problem, model=sub_model(model, s, i, o), hoist=None, reference3=None,
+                      reference=replace(ref, xi=ref.xi[:, o], kink_jumps=kj))
+        part = solve(sub, method, split=False, estimate=estimate)
+        every_estimate = every_estimate and "defect_u_change" in part.residuals
+        x[:, s], lam[:, s], u[:, i] = part.x, part.lam, part.u
+        if not du:
+            du = [np.zeros((n, model.q)) for _ in part.du]
+        for k, d in enumerate(part.du):
+            du[k][:, i] = d
+        part_residuals = part.residuals
+        del part, sub  # a long grid: the next part's solve should not hold this one's signals
+        for key, v in part_residuals.items():
+            if key not in res:
+                res[key] = v
+            elif key in _MIN_FIGURES:
+                res[key] = min(res[key], v)
+            elif key in _SUM_FIGURES:
+                res[key] = res[key] + v
+            else:
+                res[key] = max(res[key], v)
+    if not every_estimate:  # a part without it: the whole has none
+        for key in _DEFECT_FIGURES:
+            res.pop(key, None)
+    res["independent_parts"] = float(len(parts))
+    du[0] = u
+    return Solution(ref.t, x, lam, u, du, res, method)
 
 
 def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str, float],
@@ -185,6 +262,12 @@ def accept_discretisation(problem: TrackingProblem, sol: Solution,
     the report says which stencil), or refuses (SolveError) with the last figure.
     """
     requested = problem.support
+    quick = _defect_estimate(problem, sol)
+    for key in _DEFECT_FIGURES:  # the solve's raw figures: the estimate's keys report them
+        sol.residuals.pop(key, None)
+    if quick is not None and quick["discretisation_error_rel"] <= DISCRETISATION_TOLERANCE:
+        sol.residuals.update(quick)
+        return problem, sol
     while True:
         other = problem.support + 2
         alt = None
@@ -219,6 +302,30 @@ def accept_discretisation(problem: TrackingProblem, sol: Solution,
         f"{int(est['discretisation_error_support'])} (condition estimate {cond:.2g}, stencils from {requested} "
         f"tried); the grid does not resolve the optimal motion or the problem is ill-conditioned (a nearly "
         "uncontrollable or unobservable mode?): try a smaller dt, larger weights or a longer dwell")
+
+
+def _defect_estimate(problem: TrackingProblem, sol: Solution) -> dict[str, float] | None:
+    """:func:`discretisation_error_estimate` from the defect correction the solve ran
+    (:func:`solve` with ``estimate``: one step towards the solution with the longer stencil,
+    :func:`~gltrack.gls.banded.defect_correction`), where it can stand in for the second
+    solve: where it is at most :data:`DEFECT_MARGIN` of the tolerance and a second step
+    confirms the first (smaller by half, or itself negligible).  None otherwise (no estimate
+    from the solve, another support, or too close to call: the second solve decides)."""
+    r = sol.residuals
+    if "defect_u_change" not in r or r.get("defect_support") != _estimate_support(problem):
+        return None
+    first, second = r["defect_u_change"], r.get("defect_u_second", np.inf)
+    span = float(max(np.ptp(sol.u, axis=0).max(), np.ptp(problem.reference.xi, axis=0).max(), 1e-300))
+    bound = DEFECT_MARGIN * DISCRETISATION_TOLERANCE * span
+    if not (first + second <= bound and (second <= 0.5 * first or second <= 0.01 * bound)):
+        return None
+    return {"discretisation_error_estimate": first, "discretisation_error_rel": first / span,
+            "discretisation_error_support": r["defect_support"], "discretisation_error_defect_check": second}
+
+
+#: the one-step estimate replaces the second solve only this far below the tolerance (it is
+#: within a few per cent of the second solve's figure on the industrial suite and on random systems)
+DEFECT_MARGIN = 0.1
 
 
 def accept(sol: Solution) -> None:
@@ -261,16 +368,17 @@ def check_controllable(problem: TrackingProblem) -> None:
             "track fewer outputs or add inputs")
 
 
-def solve_accepted(problem: TrackingProblem, method: str | None = None) -> Solution:
+def solve_accepted(problem: TrackingProblem, method: str | None = None, estimate: bool = False) -> Solution:
     """:func:`solve` and :func:`accept`, after :func:`check_controllable`.
 
     Where the chosen method (default: banded) cannot reach the accuracy, the other one is
     tried and ``Solution.fallback`` says why; only when both fail is the problem refused.
+    ``estimate``: see :func:`solve`.
     """
     check_controllable(problem)
     method = method or DEFAULT_METHOD
     try:
-        sol = solve(problem, method)
+        sol = solve(problem, method, estimate=estimate)
         accept(sol)
         return sol
     except (SolveError, IllPosedError) as exc:

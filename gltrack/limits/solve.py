@@ -89,6 +89,9 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
         sol.residuals["condition_estimate"] = kkt_condition_estimate(problem, lset)
         extra["hard"] = hard.report()  # no run times: reports are byte-identical across runs
     else:
-        sol = solve_accepted(problem, compiled.solver)
+        want = spec.error_estimate  # as the compile will decide: the defect correction runs in the solve
+        if want is None:
+            want = problem.reference.n <= ERROR_ESTIMATE_MAX_N
+        sol = solve_accepted(problem, compiled.solver, estimate=want)
         checks = limit_checks(sol.t, sol.du, lset)
     return problem, sol, checks, extra

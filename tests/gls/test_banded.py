@@ -101,6 +101,7 @@ def test_recomputed_chunks_agree(monkeypatch):
     """With no room to keep the factors, the back substitution refactors the chunks from
     their checkpoints: the result must be the same to rounding."""
     prob = paper(repeat=8)
+    monkeypatch.setattr(banded, "FACTOR_BUDGET", 0)  # the factor-and-solve sweep
     z_keep, info_keep = banded.solve_banded(prob)
     monkeypatch.setattr(banded, "STORE_BUDGET", 0)
     monkeypatch.setattr(banded, "CHUNK_SAMPLES", 512)
@@ -114,6 +115,7 @@ def test_partial_budget_keeps_the_last_factors(monkeypatch):
     come in, the dropped ones are refactored, and the solution is the same bits (the same
     factorisations, and the stored factors lose only superdiagonals that are exactly zero)."""
     prob = paper(repeat=24)
+    monkeypatch.setattr(banded, "FACTOR_BUDGET", 0)  # the factor-and-solve sweep
     monkeypatch.setattr(banded, "POOL_BYTES", 0)
     z_keep, info_keep = banded.solve_banded(prob)
     assert info_keep["recomputed_chunks"] == 0
