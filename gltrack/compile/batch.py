@@ -11,6 +11,7 @@ from typing import Callable
 
 from ..constants import BLAS_THREADS
 from ..errors import ExitStatus, GltrackError
+from ..io.memory import release_memory
 from ..limits.checks import LimitCheck
 from ..spec.build import load_spec
 from .compiler import compile_problem
@@ -51,6 +52,10 @@ def violation_message(path: str, c: LimitCheck) -> str:
     return f"{path}: limit violated: {c.describe()}{where}"
 
 
+#: programs from this many samples give the solve's freed memory back before writing
+RELEASE_MEMORY_FROM = 100_000
+
+
 def _quiet(stage: str) -> None:
     pass
 
@@ -68,6 +73,8 @@ def compile_one(path: str | Path, out: str | Path, solver: str | None, raise_err
         say("reading")
         compiled = load_spec(path, solver=solver, memory_budget=memory_budget)
         result = compile_problem(compiled, say, blas_threads)
+        if result.report.get("n", 0) >= RELEASE_MEMORY_FROM:
+            release_memory()  # the solve's freed factors, before the files are made
         say("writing")
         write_outputs(result, compiled, Path(out))
     except GltrackError as exc:

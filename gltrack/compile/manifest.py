@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import hashlib
 
-__all__ = ["manifest", "REPORT_FILE"]
+__all__ = ["manifest", "manifest_entry", "stream_entry", "REPORT_FILE"]
 
 REPORT_FILE = "report.json"
 
@@ -25,14 +25,19 @@ def _bytes(content: str | bytes) -> bytes:
 def manifest(files: dict[str, str | bytes], streams: dict[str, tuple[int, float, float]]) -> dict:
     """``{file: {bytes, sha256[, samples, t_first, t_last]}}`` of ``files`` (name -> content,
     ``report.json`` excluded), sorted by name; ``streams``: file -> (samples, first, last)."""
-    out = {}
-    for name in sorted(files):
-        if name == REPORT_FILE:
-            continue
-        data = _bytes(files[name])
-        entry: dict = {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
-        if name in streams:
-            n, first, last = streams[name]
-            entry.update(samples=int(n), t_first=float(first), t_last=float(last))
-        out[name] = entry
-    return out
+    return {name: manifest_entry(_bytes(files[name]), streams.get(name))
+            for name in sorted(files) if name != REPORT_FILE}
+
+
+def manifest_entry(data: bytes, stream: tuple[int, float, float] | None = None) -> dict:
+    """One file's entry: size and sha256 of ``data``, and the stream's (samples, first, last)."""
+    return stream_entry(len(data), hashlib.sha256(data).hexdigest(), stream)
+
+
+def stream_entry(size: int, sha256: str, stream: tuple[int, float, float] | None = None) -> dict:
+    """:func:`manifest_entry` of a file written in pieces (its size and digest known)."""
+    entry: dict = {"bytes": size, "sha256": sha256}
+    if stream is not None:
+        n, first, last = stream
+        entry.update(samples=int(n), t_first=float(first), t_last=float(last))
+    return entry

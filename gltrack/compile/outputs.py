@@ -6,15 +6,15 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable, Iterator
 
 import numpy as np
 
 from ..export.pipeline import export_files
 from ..gls.problem import TrackingProblem
-from ..io.atomic import atomic_output_dir
-from ..io.text import csv_text, json_dumps, json_float_list
-from .manifest import manifest
+from ..io.atomic import atomic_output_dir, write_durably
+from ..io.text import csv_chunks, json_dumps, json_float_list
+from .manifest import REPORT_FILE, manifest, stream_entry
 
 if TYPE_CHECKING:
     from ..spec.build import CompiledSpec
@@ -23,7 +23,8 @@ if TYPE_CHECKING:
 __all__ = ["output_files", "write_outputs", "default_units"]
 
 
-def setpoints_csv(result: CompileResult) -> str:
+def setpoints_csv(result: CompileResult) -> Iterator[bytes]:
+    """The pieces of ``setpoints.csv`` (:func:`~gltrack.io.text.csv_chunks`)."""
     sol = result.solution
     n = len(sol.t)
     k = np.arange(n)
@@ -32,10 +33,11 @@ def setpoints_csv(result: CompileResult) -> str:
     for ax, arr in result.setpoints.items():
         header += [ax, f"{ax}_vel", f"{ax}_acc"]
         cols += [arr[:, 0], arr[:, 1], arr[:, 2]]
-    return csv_text(header, cols)
+    return csv_chunks(header, cols)
 
 
-def trajectory_csv(result: CompileResult, problem: TrackingProblem) -> str:
+def trajectory_csv(result: CompileResult, problem: TrackingProblem) -> Iterator[bytes]:
+    """The pieces of ``trajectory.csv``."""
     sol = result.solution
     n = len(sol.t)
     k = np.arange(n)
@@ -43,7 +45,7 @@ def trajectory_csv(result: CompileResult, problem: TrackingProblem) -> str:
     cols = [k, _times(k, result.report["dt"])]
     cols += [problem.reference.xi[:, j] for j in range(problem.model.r)]
     cols += [sol.x[:, j] for j in range(problem.model.p)]
-    return csv_text(header, cols)
+    return csv_chunks(header, cols)
 
 
 def _times(k: np.ndarray, dt: float) -> np.ndarray:
@@ -108,32 +110,64 @@ def default_units(problem: TrackingProblem) -> dict[str, str]:
         if base == "m" else {"t": "s", "position": "SI", "velocity": "SI/s", "acceleration": "SI/s^2"}
 
 
-def output_files(result: CompileResult, compiled: CompiledSpec) -> dict[str, str | bytes]:
-    """Every file of ``OUT/<name>/``; ``report.json`` is the compile's report plus the
-    ``manifest`` of all the other files (:mod:`gltrack.compile.manifest`)."""
+def _file_makers(result: CompileResult, compiled: CompiledSpec):
+    """``(makers, streams)``: file name -> function making its content, in writing order
+    (``report.json`` excluded), and the sample streams' (samples, first, last) for the manifest."""
     problem = result.view or compiled.problem
-    files: dict[str, str | bytes] = {
-        "setpoints.csv": setpoints_csv(result),
-        "trajectory.csv": trajectory_csv(result, problem),
-        "setpoints.json": setpoints_json(result, problem, default_units(problem)),
+    makers: dict[str, Callable[[], str | bytes | Iterator[bytes]]] = {
+        "setpoints.csv": lambda: setpoints_csv(result),
+        "trajectory.csv": lambda: trajectory_csv(result, problem),
+        "setpoints.json": lambda: setpoints_json(result, problem, default_units(problem)),
         # the exact spec, so `gltrack check/verify OUT/<name>` need nothing else
-        "spec.yaml": compiled.raw,
+        "spec.yaml": lambda: compiled.raw,
     }
     n = len(result.solution.t)
     grid = (n, 0.0, float(_times(np.array([n - 1]), result.report["dt"])[0]))
     streams = {"setpoints.csv": grid, "trajectory.csv": grid, "setpoints.json": grid}
     if result.export is not None:  # the spec's export block: cycle, units, formats
         exported = export_files(result.export, problem.model.inputs, result.report)
-        files.update(exported)
+        makers.update({name: (lambda c=content: c) for name, content in exported.items()})
         st = result.export.stream
         for name in exported:
             streams[name] = (st.n, float(st.t[0]), float(st.t[-1]))
+    return makers, streams
+
+
+def output_files(result: CompileResult, compiled: CompiledSpec) -> dict[str, str | bytes]:
+    """Every file of ``OUT/<name>/``; ``report.json`` is the compile's report plus the
+    ``manifest`` of all the other files (:mod:`gltrack.compile.manifest`)."""
+    makers, streams = _file_makers(result, compiled)
+    files: dict[str, str | bytes] = {}
+    for name, make in makers.items():
+        content = make()
+        # the tables (made in pieces) as text, like the other text files
+        files[name] = content if isinstance(content, (str, bytes)) else b"".join(content).decode("ascii")
     report = dict(result.report)
     report["manifest"] = manifest(files, streams)
-    files["report.json"] = json_dumps(report)
+    files[REPORT_FILE] = json_dumps(report)
     return files
 
 
 def write_outputs(result: CompileResult, compiled: CompiledSpec, out: Path) -> Path:
-    """Write the standard files of one compiled spec into ``out/<name>/``."""
-    return atomic_output_dir(out, compiled.name, output_files(result, compiled))
+    """Write the standard files of one compiled spec into ``out/<name>/`` (as
+    :func:`output_files` gives them, byte for byte): each file is made, hashed for the
+    manifest and written before the next is made, so a long program holds one file's text
+    at a time, not all of them."""
+    makers, streams = _file_makers(result, compiled)
+    entries: dict[str, dict] = {}
+
+    def writer(name: str, make: Callable[[], str | bytes | Iterator[bytes]]) -> Callable[[Path], None]:
+        def write(path: Path) -> None:
+            data = make()  # text, bytes, or a table's pieces (written and hashed piece by piece)
+            size, sha = write_durably(path, data.encode("utf-8") if isinstance(data, str) else data)
+            entries[name] = stream_entry(size, sha, streams.get(name))
+        return write
+
+    def write_report(path: Path) -> None:
+        report = dict(result.report)
+        report["manifest"] = {name: entries[name] for name in sorted(entries)}
+        write_durably(path, json_dumps(report).encode("utf-8"))
+
+    files: dict = {name: writer(name, make) for name, make in makers.items()}
+    files[REPORT_FILE] = write_report
+    return atomic_output_dir(out, compiled.name, files)

@@ -65,12 +65,18 @@ MATVEC_ROWS = 8192
 #: bytes a whole factorisation may take to be kept for further solves (:class:`Factors`);
 #: beyond it the factor-and-solve sweep stores only upper factors (``STORE_BUDGET``)
 FACTOR_BUDGET = int(float(os.environ.get("GLTRACK_BANDED_FACTOR_MB", "192")) * 2**20)
-#: samples per chunk (the last chunk takes the remainder)
-CHUNK_SAMPLES = 512
+#: unknowns per chunk (about: ``CHUNK_UNKNOWNS // w`` samples; the last chunk takes the
+#: remainder): fewer, larger chunks spend less on per-chunk work (measured best at 5-10 k)
+CHUNK_UNKNOWNS = 10240
+#: samples per chunk where set (tests); None: from ``CHUNK_UNKNOWNS``
+CHUNK_SAMPLES: int | None = None
 #: iterative refinement where the componentwise backward error exceeds this
 REFINE_ABOVE = 1e-14
-#: smallest lower bandwidth handed to dgbtrf (its blocked code needs kl > 32)
+#: smallest lower bandwidth handed to dgbtrf (its blocked code needs kl > 32) where the band
+#: is at least ``KL_PAD_FROM`` wide: padding a band of 30 to 33 is faster (0.82 s against 0.94 s
+#: at n = 40 426, w = 10), padding 15 to 33 slower (0.26 s against 0.23 s, w = 5)
 KL_MIN = 33
+KL_PAD_FROM = 24
 #: a pivot below this (rows have unit norm, columns unit RMS) means the system is singular
 PIVOT_TOL = 1e-13
 
@@ -116,11 +122,16 @@ class BandedSystem:
         w, bw = self.w, self.bw
         L = 2 * kl + ku + 1
         offs = np.arange(-bw, bw + 1)
-        # tile of w columns: ab[kl + ku - o, j] = interior[(j - o) % w, bw + o]
-        tile = np.zeros((w, L))
-        jj = np.arange(w)
-        for o in offs:
-            tile[jj, kl + ku - o] = self.interior[(jj - o) % w, bw + o]
+        if self.rows is None:
+            # tile of w columns: ab[kl + ku - o, j] = interior[(j - o) % w, bw + o] (built once per band shape)
+            tiles = self.__dict__.setdefault("_tiles", {})
+            tile = tiles.get((kl, ku))
+            if tile is None:
+                tile = np.zeros((w, L))
+                jj = np.arange(w)
+                for o in offs:
+                    tile[jj, kl + ku - o] = self.interior[(jj - o) % w, bw + o]
+                tiles[(kl, ku)] = tile
         if out is None:
             out = np.empty((L, ncol), order="F")
         ab = out
@@ -497,6 +508,14 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
     return lu, _coupling(lu, kd, c, ncol), y[:c], P2, QT @ y[c:m], min_piv
 
 
+def _zero_rows(band: np.ndarray) -> int:
+    """How many leading rows of ``band`` are all zero (at most all but the last)."""
+    top = 0
+    while top < band.shape[0] - 1 and not band[top].any():
+        top += 1
+    return top
+
+
 def _coupling(lu: np.ndarray, kd: int, c: int, ncol: int) -> np.ndarray:
     """The block of the chunk's last U rows on the next ``ncol - c`` unknowns."""
     rows_c = np.arange(max(0, c - kd), c)
@@ -511,22 +530,28 @@ def _coupling(lu: np.ndarray, kd: int, c: int, ncol: int) -> np.ndarray:
 def _plan(n: int, w: int, bw: int, S: int):
     """Chunks ``[(a, b, kl, ku)]`` (unknown indices ``a .. b-1`` eliminated); the last runs
     to the end.  The interior band is ``(bw, bw)``; the first chunk holds the start corner
-    (``ku = 2 bw``), the last the end corner (``kl = 2 bw``).  ``kl`` is at least
-    ``KL_MIN``: LAPACK's ``dgbtrf`` uses its blocked (level-3) code only for ``kl > 32``.
+    (``ku = 2 bw``), the last the end corner (``kl = 2 bw``).  A ``kl`` of at least
+    ``KL_PAD_FROM`` is padded to ``KL_MIN``: LAPACK's ``dgbtrf`` uses its blocked (level-3)
+    code only for ``kl > 32``.
     """
     half = S // 2
     edge = 4 * S  # samples in the first and in the last chunk
-    klm = max(bw, KL_MIN)
+
+    def padded(kl: int) -> int:
+        return max(kl, KL_MIN) if kl >= KL_PAD_FROM else kl
+
+    klm = padded(bw)
     if n < 3 * edge:
-        return [(0, n * w, max(2 * bw, KL_MIN), 2 * bw)]
+        return [(0, n * w, padded(2 * bw), 2 * bw)]
     last_start = n - edge
     middle = last_start - edge
-    nmid = max(1, int(round(middle / CHUNK_SAMPLES)))
+    per_chunk = CHUNK_SAMPLES or max(64, CHUNK_UNKNOWNS // w)
+    nmid = max(1, int(round(middle / per_chunk)))
     cuts = [0] + [edge + (middle * i) // nmid for i in range(nmid)] + [last_start]
     plan = []
     for i in range(len(cuts) - 1):
         plan.append((cuts[i] * w, cuts[i + 1] * w, klm, 2 * bw if i == 0 else bw))
-    plan.append((last_start * w, n * w, max(2 * bw, KL_MIN), bw))
+    plan.append((last_start * w, n * w, padded(2 * bw), bw))
     assert last_start <= n - 1 - 3 * half
     return plan
 
@@ -609,7 +634,7 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndar
             # farthest superdiagonals are zero in practice: keep from the first nonzero one
             kt = min(kl, bw) + ku
             band = lu[kl + ku - kt:kl + ku + 1, :c]
-            top = int(np.argmax(band.any(axis=1)))
+            top = _zero_rows(band)
             kt -= top
             size = (kt + 1) * c * 8
             if keep_from is None and i >= 1:
@@ -678,7 +703,7 @@ class Factors:
             kd = kl + ku
             lower = np.array(lu[kd + 1:kd + 1 + kl, :m], order="F")
             band = lu[:kd + 1, :c]
-            top = int(np.argmax(band.any(axis=1)))  # leading all-zero superdiagonals are not kept
+            top = _zero_rows(band)  # leading all-zero superdiagonals are not kept
             upper = np.array(band[top:], order="F")
             npend = 0 if pend is None else pend.shape[0]
             if last:

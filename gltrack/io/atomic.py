@@ -9,16 +9,17 @@ should be is replaced, not written through.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import tempfile
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterable
 
 from ..constants import STAGE_PREFIX
 from ..errors import OutputError
 
-__all__ = ["atomic_output_dir", "clean_stale"]
+__all__ = ["atomic_output_dir", "clean_stale", "write_durably"]
 
 
 def clean_stale(out: Path) -> None:
@@ -77,11 +78,7 @@ def atomic_output_dir(out: Path, name: str, files: dict[str, str | bytes | Calla
             if callable(content):
                 content(path)
             else:
-                data = content.encode("utf-8") if isinstance(content, str) else content
-                with open(path, "wb") as fh:
-                    fh.write(data)
-                    fh.flush()
-                    os.fsync(fh.fileno())
+                write_durably(path, content.encode("utf-8") if isinstance(content, str) else content)
         os.chmod(stage, 0o755)
         old = None
         if final.is_symlink() or final.exists():
@@ -103,6 +100,20 @@ def atomic_output_dir(out: Path, name: str, files: dict[str, str | bytes | Calla
         shutil.rmtree(stage, ignore_errors=True)
         raise
     return final
+
+
+def write_durably(path: Path, data: bytes | Iterable[bytes]) -> tuple[int, str]:
+    """Write ``data`` (bytes, or its pieces in order) to ``path`` and ``fsync`` it (one file of
+    an :func:`atomic_output_dir` set); returns its size and sha256 (hex), computed as written."""
+    digest, size = hashlib.sha256(), 0
+    with open(path, "wb") as fh:
+        for piece in ((data,) if isinstance(data, bytes) else data):
+            fh.write(piece)
+            digest.update(piece)
+            size += len(piece)
+        fh.flush()
+        os.fsync(fh.fileno())
+    return size, digest.hexdigest()
 
 
 def _fsync_dir(path: Path) -> None:

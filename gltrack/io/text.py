@@ -9,7 +9,7 @@ from typing import Iterable
 import numpy as np
 import orjson
 
-__all__ = ["fmt", "csv_text", "json_dumps", "json_float_list", "parse_setpoints_header",
+__all__ = ["fmt", "csv_text", "csv_bytes", "csv_chunks", "json_dumps", "json_float_list", "parse_setpoints_header",
            "LENGTH_UNITS", "TIME_UNITS"]
 
 #: factor to SI of each length and time unit a table may be written in
@@ -69,16 +69,35 @@ def json_float_list(a: np.ndarray) -> str:
 def csv_text(header: list[str], columns: Iterable[np.ndarray], ints: int = 1) -> str:
     """CSV with a header row; the first ``ints`` columns are written as integers, the others
     as :func:`fmt` (the exact shortest text of each float)."""
+    return csv_bytes(header, columns, ints).decode("ascii")
+
+
+def csv_bytes(header: list[str], columns: Iterable[np.ndarray], ints: int = 1) -> bytes:
+    """:func:`csv_text` as the bytes written (ASCII), without a text copy of a long table."""
+    return b"".join(csv_chunks(header, columns, ints))
+
+
+#: rows per piece of :func:`csv_chunks` (a few MB of text)
+CSV_ROWS = 1 << 16
+
+
+def csv_chunks(header: list[str], columns: Iterable[np.ndarray], ints: int = 1, rows: int = CSV_ROWS):
+    """:func:`csv_bytes` in pieces of ``rows`` rows (the header with the first), whose
+    concatenation is the same bytes: a long table is written and hashed without being held."""
     cols = [np.asarray(c) for c in columns]
     floats = cols[ints:]
     n = len(cols[0]) if cols else 0
-    if n and floats and all(np.all(np.isfinite(c)) for c in floats):
-        parts = [orjson.dumps(np.ascontiguousarray(c, dtype=np.int64), option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
-                 for c in cols[:ints]]
-        parts.append(_float_lines(np.column_stack([c.astype(float) for c in floats]) + 0.0, newline=None))
-        body = b"\n".join(map(b",".join, zip(*parts))) if ints else b"\n".join(parts[0])
-        return ",".join(header) + "\n" + body.decode("ascii") + "\n"
-    return _csv_text_slow(header, cols, ints)
+    if not (n and floats and all(np.all(np.isfinite(c)) for c in floats)):
+        yield _csv_text_slow(header, cols, ints).encode("ascii")
+        return
+    head = ",".join(header).encode("ascii")
+    for lo in range(0, n, rows):
+        hi = min(n, lo + rows)
+        parts = [orjson.dumps(np.ascontiguousarray(c[lo:hi], dtype=np.int64),
+                              option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",") for c in cols[:ints]]
+        parts.append(_float_lines(np.column_stack([c[lo:hi].astype(float) for c in floats]) + 0.0, newline=None))
+        lines = map(b",".join, zip(*parts)) if ints else parts[0]
+        yield b"\n".join([head, *lines, b""] if lo == 0 else [*lines, b""])
 
 
 def _csv_text_slow(header: list[str], cols: list[np.ndarray], ints: int) -> str:

@@ -116,6 +116,7 @@ def test_partial_budget_keeps_the_last_factors(monkeypatch):
     factorisations, and the stored factors lose only superdiagonals that are exactly zero)."""
     prob = paper(repeat=24)
     monkeypatch.setattr(banded, "FACTOR_BUDGET", 0)  # the factor-and-solve sweep
+    monkeypatch.setattr(banded, "CHUNK_SAMPLES", 512)  # factors of ~1.6 MB
     monkeypatch.setattr(banded, "POOL_BYTES", 0)
     z_keep, info_keep = banded.solve_banded(prob)
     assert info_keep["recomputed_chunks"] == 0

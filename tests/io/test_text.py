@@ -1,12 +1,14 @@
 """The fast exact writers (orjson + the repr notation) against the plain ones they replace:
 the same bytes, every float read back exactly."""
 
+import hashlib
 import json
 
 import numpy as np
 import pytest
 
-from gltrack.io.text import _csv_text_slow, csv_text, fmt, json_float_list
+from gltrack.io.atomic import write_durably
+from gltrack.io.text import _csv_text_slow, csv_chunks, csv_text, fmt, json_float_list
 
 
 def _awkward(rng, n):
@@ -28,12 +30,25 @@ def test_csv_text_same_bytes_as_row_by_row(seed):
     cols = [np.arange(n)] + [_awkward(rng, n) for _ in range(4)]
     text = csv_text(["k", "a", "b", "c", "d"], cols)
     assert text == _csv_text_slow(["k", "a", "b", "c", "d"], cols, 1)
+    # in pieces of any size (a long table is written piece by piece): the same bytes
+    for rows in (1, 7, 4999, 5000, 5001):
+        pieces = list(csv_chunks(["k", "a", "b", "c", "d"], cols, rows=rows))
+        assert len(pieces) == -(-n // rows) and b"".join(pieces) == text.encode()
+    assert b"".join(csv_chunks(list("abcd"), cols[1:], 0, rows=333)) == _csv_text_slow(list("abcd"), cols[1:], 0).encode()
     rows = [line.split(",") for line in text.splitlines()[1:]]
     for j in range(1, 5):  # exact round trip, -0.0 written as 0.0
         back = np.array([float(r[j]) for r in rows])
         assert np.array_equal(back, cols[j] + 0.0)
         assert not any(r[j] == "-0.0" for r in rows)
     assert [int(r[0]) for r in rows] == list(range(n))
+
+
+def test_write_durably_reports_size_and_digest_of_what_it_wrote(tmp_path):
+    pieces = [b"k,a\n", b"0,1.5\n" * 1000, b"", b"1,2.5\n"]
+    size, sha = write_durably(tmp_path / "f.csv", iter(pieces))
+    data = (tmp_path / "f.csv").read_bytes()
+    assert data == b"".join(pieces) and size == len(data) and sha == hashlib.sha256(data).hexdigest()
+    assert write_durably(tmp_path / "g", data) == (size, sha)
 
 
 def test_csv_text_edge_cases():
