@@ -158,15 +158,14 @@ def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix] | None
     tables = stencil_tables(ls, dt, m)
     kinks = []
     t_first, t_last = ref.t[starts], ref.t[starts + ls - 1]  # both non-decreasing in k
+    # the rows whose window straddles each kink t_j: t_first < t_j < t_last (a contiguous range of k)
+    tk = np.asarray(ref.kink_times, dtype=float)
+    row_lo, row_hi = np.searchsorted(t_last, tk, side="right"), np.searchsorted(t_first, tk, side="left")
     for j, (tj, vj) in enumerate(zip(ref.kink_times, ref.kink_jumps)):
-        if not np.any(vj):
+        if row_hi[j] <= row_lo[j] or not np.any(vj):
             continue
-        # rows whose window straddles tj: t_first < tj < t_last (a contiguous range of k)
-        rows = np.arange(np.searchsorted(t_last, tj, side="right"),
-                         np.searchsorted(t_first, tj, side="left"))
-        if len(rows) == 0:
-            continue
-        lo, hi = starts[rows].min(), starts[rows].max() + ls
+        rows = np.arange(row_lo[j], row_hi[j])
+        lo, hi = starts[row_lo[j]], starts[row_hi[j] - 1] + ls  # starts is non-decreasing
         kinks.append((tj, vj, rows, lo, hi, M if frozen is None else frozen[j]))
     if not kinks:
         return out
@@ -179,58 +178,63 @@ def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix] | None
         sigs = np.zeros((len(taus), M.shape[0]))
     offs = np.cumsum([0] + [hi - lo for *_, lo, hi, _ in kinks])
     lx, ll, lu0 = lay.x, lay.lam, lay.u(0)
-    for (tj, vj, rows, lo, hi, Mj), o in zip(kinks, offs):
-        tau = taus[o:o + hi - lo]
-        if frozen is not None:
-            sigs[o:o + hi - lo] = _ramp_response_batch(Mj, bs[o:o + hi - lo], tau)
-        sig = sigs[o:o + hi - lo]  # (len, s)
-        dsig = sig @ Mj.T + np.outer(np.maximum(tau, 0.0), N @ vj)
-        su = [sig[:, lay.u(k)] for k in range(2 * m)] + [dsig[:, lay.u(2 * m - 1)]]
-        # the rows of one kink at once, grouped by their position in the window (centred but
-        # near the ends of the path): np.matmul of a stack of windows laid out as the rows of
-        # ``sig`` gives each row the bits of its own stencil product
-        pos_all = rows - starts[rows]
-        for pos in np.unique(pos_all):
-            kk = rows[pos_all == pos]
-            ii = kk - lo
-            wins = sig[(starts[kk] - lo)[:, None] + np.arange(ls)[None, :]]  # (r, ls, s)
-            d1 = tables[1][pos]
-            out[kk, :p] += np.matmul(d1, wins[:, :, lx]) - dsig[ii, lx]
-            out[kk, p:2 * p] += np.matmul(d1, wins[:, :, ll]) - dsig[ii, ll]
-            acc = np.zeros((len(kk), q))
-            for order, c in enumerate(coeffs):
-                if c == 0.0:
-                    continue
-                val = np.matmul(tables[order][pos], wins[:, :, lu0]) if order else su[0][ii]
-                acc += c * (val - su[order][ii])
-            out[kk, 2 * p:] += acc
+    if frozen is None:
+        dsig = sigs @ M.T + np.maximum(taus, 0.0)[:, None] * bs  # bs rows: N v_j
+    else:  # a frozen M(t_j) per kink
+        dsig = np.empty_like(sigs)
+        for (tj, vj, rows, lo, hi, Mj), o in zip(kinks, offs):
+            sl = slice(o, o + hi - lo)
+            sigs[sl] = _ramp_response_batch(Mj, bs[sl], taus[sl])
+            dsig[sl] = sigs[sl] @ Mj.T + np.maximum(taus[sl], 0.0)[:, None] * bs[sl]
+    # every straddling row of every kink at once: its sample, its own row of ``sigs`` and the
+    # first row of its stencil window there, grouped by its position in the window (centred,
+    # but for the first and last samples): np.matmul of a stack of windows gives each row the
+    # bits of its own stencil product, and np.add.at sums the kinks whose windows overlap
+    rows_all = np.concatenate([rows for _, _, rows, *_ in kinks])
+    own = np.concatenate([rows - lo + o for (_, _, rows, lo, _, _), o in zip(kinks, offs)])
+    first = np.concatenate([starts[rows] - lo + o for (_, _, rows, lo, _, _), o in zip(kinks, offs)])
+    pos_all = rows_all - starts[rows_all]
+    su = [sigs[:, lay.u(k)] for k in range(2 * m)] + [dsig[:, lay.u(2 * m - 1)]]
+    for pos in np.unique(pos_all):
+        sel = np.nonzero(pos_all == pos)[0]
+        ii = own[sel]
+        wins = sigs[first[sel][:, None] + np.arange(ls)[None, :]]  # (r, ls, s)
+        d1 = tables[1][pos]
+        add = np.empty((len(sel), w))
+        add[:, :p] = np.matmul(d1, wins[:, :, lx]) - dsig[ii, lx]
+        add[:, p:2 * p] = np.matmul(d1, wins[:, :, ll]) - dsig[ii, ll]
+        acc = np.zeros((len(sel), q))
+        for order, c in enumerate(coeffs):
+            if c == 0.0:
+                continue
+            val = np.matmul(tables[order][pos], wins[:, :, lu0]) if order else su[0][ii]
+            acc += c * (val - su[order][ii])
+        add[:, 2 * p:] = acc
+        np.add.at(out, rows_all[sel], add)
     return out
 
 
 def _ramp_response_batch(M: np.ndarray, b: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """``sum_{k>=2} M^(k-2) b_i tau_i^k / k!`` for each pair (0 where ``tau_i <= 0``), ``b`` of
     shape ``(len(tau), s)``, by the Taylor series: ``|tau|`` spans a few samples, so it converges
-    fast and without cancellation; each row stops when its terms fall below 1e-17 of its sum."""
+    fast and without cancellation.  The rows are summed together until every term of the last
+    is below 1e-17 of its sum (checked every few terms: the rows done earlier gain only terms
+    below that, and the batch is not compacted term by term)."""
     out = np.zeros((len(tau), M.shape[0]))
     idx = np.nonzero(tau > 0)[0]
+    if len(idx) == 0:
+        return out
     t = tau[idx]
     term = b[idx] * (t * t / 2.0)[:, None]
     acc = term.copy()
+    MT = np.ascontiguousarray(M.T)
     for k in range(3, 200):
-        if len(idx) == 0:
-            break
-        term = (term @ M.T) * (t / k)[:, None]
+        term = (term @ MT) * (t / k)[:, None]
         acc += term
-        done = np.all(np.abs(term) <= 1e-17 * np.abs(acc), axis=1)
-        if np.any(done):
-            out[idx[done]] = acc[done]
-            keep = ~done
-            idx, t, term, acc = idx[keep], t[keep], term[keep], acc[keep]
+        if k % 4 == 0 and np.all(np.abs(term) <= 1e-17 * np.abs(acc)):
+            break
     out[idx] = acc
     return out
-
-
-
 
 
 def refine_reference(ref: Reference, k: int) -> Reference:
