@@ -36,12 +36,19 @@ from ..errors import IllPosedError, SolveError
 from .banded import solve_banded
 from .discretise import input_equation_coeffs, kink_corrections, refine_reference, rest_conditions
 from .problem import Solution, TrackingProblem
-from .sparse import solve_sparse
 
 __all__ = ["METHODS", "DEFAULT_METHOD", "solve", "unpack", "accept", "check_controllable", "solve_accepted",
            "discretisation_error_estimate", "accept_discretisation"]
 
 #: solver name (:data:`gltrack.constants.SOLVERS`) -> function(problem, kinks=None) -> (z, info)
+def solve_sparse(problem: TrackingProblem, kinks: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, float]]:
+    """:func:`gltrack.gls.sparse.solve_sparse` (scipy.sparse is loaded when it is first used:
+    a compile on the default method does not pay for its import)."""
+    from .sparse import solve_sparse as generic  # noqa: PLC0415 - scipy.sparse only where the generic method runs
+
+    return generic(problem, kinks=kinks)
+
+
 METHODS = dict(zip(SOLVERS, (solve_banded, solve_sparse)))
 DEFAULT_METHOD = SOLVERS[0]
 
