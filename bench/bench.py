@@ -78,6 +78,15 @@ def child_gls(solver: str, repeat: int, reps: int) -> dict:
     p, q = problem.model.p, problem.model.q
     t_asm, t_tot = [], []
     for _ in range(reps):
+        if solver == "parts":  # what a compile runs: gltrack.gls.driver.solve, one axis at a time
+            from gltrack.gls.driver import solve
+
+            t0 = time.perf_counter()
+            sol = solve(problem)
+            t2 = time.perf_counter()
+            t_asm.append(0.0)
+            t_tot.append(t2 - t0)
+            continue
         if solver == "banded":
             t0 = time.perf_counter()
             sysm = banded.banded_system(problem)
@@ -96,7 +105,8 @@ def child_gls(solver: str, repeat: int, reps: int) -> dict:
             continue
         t_asm.append(t1 - t0)
         t_tot.append(t2 - t0)
-    Z = z.reshape(n, 2 * p + q)
+    Z = np.hstack([sol.x, sol.lam, sol.u]) if solver == "parts" else z.reshape(n, 2 * p + q)
+    info = sol.residuals if solver == "parts" else info
     out = {
         "n": n,
         "assembly_s": float(np.median(t_asm)),
@@ -354,6 +364,7 @@ def main():
     for label, rep, reps, do_sparse, do_cvx in cases:
         row = {"case": label, "repeat": rep}
         row["banded"] = run_child(["gls", "banded", rep, reps], 900)
+        row["parts"] = run_child(["gls", "parts", rep, reps], 900)
         if do_sparse:
             row["sparse"] = run_child(["gls", "sparse", rep, max(1, reps // 2) if rep > 50 else reps], 900)
         if do_cvx and have_cvx:
@@ -379,7 +390,7 @@ def main():
     print(hdr)
     print("-" * len(hdr))
     for row in results["cases"]:
-        for name in ("banded", "sparse", "cvxpy"):
+        for name in ("banded", "parts", "sparse", "cvxpy"):
             r = row.get(name)
             if r is None:
                 continue
@@ -387,18 +398,21 @@ def main():
                 print(f"{row['case']:>5} {'':>8} {name:>7}  {r['error']}")
                 continue
             ratio = ""
+            if name == "parts" and "total_s" in r and "total_s" in row["banded"]:
+                ratio = f"{row['banded']['total_s'] / r['total_s']:7.1f}x"
             if name == "sparse" and "sparse_over_banded" in row:
                 ratio = f"{row['sparse_over_banded']:7.1f}x"
             if name == "cvxpy":
                 ratio = f"{row['cvxpy_over_banded']:7.1f}x"
-            asm = fmt(r.get("assembly_s"), "ms") if name != "cvxpy" else f"{'':>9}"
+            asm = fmt(r.get("assembly_s"), "ms") if name not in ("cvxpy", "parts") else f"{'':>9}"
             fs = fmt(r.get("factor_solve_s"), "ms") if name != "cvxpy" else fmt(r.get("solver_s"), "ms") + "*"
             print(f"{row['case']:>5} {r['n']:>8} {name:>7} {asm} {fs:>10} {fmt(r['total_s'], 'ms')} "
                   f"{r['maxrss_mb']:8.0f} {ratio:>8}  {r['objective']:.9e}")
         if "objective_rel_gap" in row:
             print(f"{'':>5} {'':>8} {'':>7} objective (GLS - QP)/QP = {row['objective_rel_gap']:+.2e}")
-    print("ratio: slower solver's total over banded total, same run.  * cvxpy: Clarabel solve "
-          "time only; its total includes building and compiling the problem.")
+    print("ratio: slower solver's total over banded total, same run (parts: banded total over parts "
+          "total).  parts: gltrack.gls.driver.solve, the axes solved one at a time, residual checks "
+          "included.  * cvxpy: Clarabel solve time only; its total includes building and compiling the problem.")
     e = results.get("end_to_end_1e6")
     if e:
         if "error" in e:
