@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Callable
 
 from ..compile.batch import Outcome, compile_one
-from ..constants import COMMAND_LINE, SOLVERS
+from ..constants import BLAS_THREADS, COMMAND_LINE, SOLVERS
 from ..errors import ExitStatus, SpecError
 from ..spec.build import resolve_memory_budget
 from .console import StageLine, error_line, warning_line
@@ -42,8 +42,10 @@ def _stops(o: Outcome) -> bool:
 def run_batch(specs: list[Path], out: Path, solver: str | None, *, keep_going: bool = False, jobs: int = 1,
               quiet: bool = False, raise_errors: bool = False,
               echo: Callable[[str], None] | None = None,
-              memory_budget: int | None = None) -> tuple[list[Outcome], int]:
-    """Compile ``specs``; return the outcomes (input order, compiled ones only) and the worst status."""
+              memory_budget: int | None = None, blas_threads: int | None = BLAS_THREADS) -> tuple[list[Outcome], int]:
+    """Compile ``specs``; return the outcomes (input order, compiled ones only) and the worst status.
+    ``blas_threads``: the BLAS threads of each compile in this process (None: already set for the
+    process, :func:`gltrack.cli.entry.main`); ``--jobs`` workers always set theirs."""
     echo = echo or error_line
     n = len(specs)
     jobs = max(1, min(jobs, n)) if n else 1
@@ -87,13 +89,13 @@ def run_batch(specs: list[Path], out: Path, solver: str | None, *, keep_going: b
                 if progress is None and not quiet and sys.stderr.isatty():
                     # a long compile shows its stage (solve, error estimate, writing) on stderr
                     with StageLine(str(path)) as line:
-                        o = compile_one(path, out, solver, raise_errors, memory_budget, line.stage)
+                        o = compile_one(path, out, solver, raise_errors, memory_budget, line.stage, blas_threads)
                 elif progress is not None:
                     def stage(name: str, path=path) -> None:
                         progress.update(task, description=f"{path}: {name}")
-                    o = compile_one(path, out, solver, raise_errors, memory_budget, stage)
+                    o = compile_one(path, out, solver, raise_errors, memory_budget, stage, blas_threads)
                 else:
-                    o = compile_one(path, out, solver, raise_errors, memory_budget)
+                    o = compile_one(path, out, solver, raise_errors, memory_budget, blas_threads=blas_threads)
                 done[i] = o
                 if task is not None:
                     progress.update(task, advance=1, description=str(path))
@@ -132,7 +134,8 @@ def run_batch(specs: list[Path], out: Path, solver: str | None, *, keep_going: b
 
 
 def compile_specs(specs: list[Path], out: Path, solver: str | None, *, keep_going: bool, quiet: bool, jobs: int,
-                  memory_budget: str | None, traceback: bool) -> tuple[list[Outcome], int]:
+                  memory_budget: str | None, traceback: bool,
+                  blas_threads: int | None = BLAS_THREADS) -> tuple[list[Outcome], int]:
     """``gltrack compile``'s work after its arguments are parsed: check the options, run the
     batch (one-line messages on stderr).  Returns the outcomes and the worst exit status."""
     if solver is not None and solver not in SOLVERS:
@@ -143,7 +146,7 @@ def compile_specs(specs: list[Path], out: Path, solver: str | None, *, keep_goin
     if traceback:
         jobs = 1  # errors are raised in this process, with their traceback
     return run_batch(specs, out, solver, keep_going=keep_going, jobs=jobs or default_jobs(), quiet=quiet,
-                     raise_errors=traceback, echo=error_line, memory_budget=budget)
+                     raise_errors=traceback, echo=error_line, memory_budget=budget, blas_threads=blas_threads)
 
 
 def default_jobs() -> int:

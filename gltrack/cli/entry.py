@@ -16,6 +16,7 @@ import os
 import sys
 from pathlib import Path
 
+from ..constants import BLAS_THREADS
 from .console import failure_status
 
 __all__ = ["main", "run", "app_module", "parse_compile", "VALUE_OPTIONS", "FLAG_OPTIONS"]
@@ -23,6 +24,8 @@ __all__ = ["main", "run", "app_module", "parse_compile", "VALUE_OPTIONS", "FLAG_
 #: ``compile`` options that take a value -> keyword
 VALUE_OPTIONS = {"--out": "out", "-o": "out", "--solver": "solver", "--jobs": "jobs", "-j": "jobs",
                  "--memory-budget": "memory_budget"}
+#: the environment variables the BLAS libraries numpy and scipy load read their thread count from
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 #: ``compile`` switches -> keyword
 FLAG_OPTIONS = {"--quiet": "quiet", "-q": "quiet", "--keep-going": "keep_going", "-k": "keep_going"}
 
@@ -69,7 +72,8 @@ def _compile(opts: dict) -> int:
 
     outcomes, worst = compile_specs([Path(s) for s in opts["specs"]], Path(opts["out"]), opts["solver"],
                                     keep_going=opts["keep_going"], quiet=opts["quiet"], jobs=opts["jobs"],
-                                    memory_budget=opts["memory_budget"], traceback=opts["traceback"])
+                                    memory_budget=opts["memory_budget"], traceback=opts["traceback"],
+                                    blas_threads=opts.get("blas_threads", BLAS_THREADS))
     if not opts["quiet"]:
         app_module()._summary([o.row for o in outcomes])  # the table (rich), only when it is printed
     return int(worst)
@@ -93,6 +97,14 @@ def main(argv: list[str] | None = None) -> int:
         return app_module().main(args)
     # pydantic's plugin scan (entry points of every installed package) is not needed here
     os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "1")
+    opts["blas_threads"] = BLAS_THREADS
+    if not any(m in sys.modules for m in ("numpy", "scipy")):
+        # the BLAS libraries read their thread count when they are loaded: set it for this
+        # process now (the compiler's own setting, whatever the environment said), instead of
+        # threadpoolctl's scan of the loaded libraries for every compile (about 10 ms)
+        for var in BLAS_THREAD_VARIABLES:
+            os.environ[var] = str(BLAS_THREADS)
+        opts["blas_threads"] = None
     try:
         return _compile(opts)
     except (Exception, KeyboardInterrupt) as exc:  # noqa: BLE001 - one line, as the typer path does

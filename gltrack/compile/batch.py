@@ -62,7 +62,7 @@ def _quiet(stage: str) -> None:
 
 def compile_one(path: str | Path, out: str | Path, solver: str | None, raise_errors: bool = False,
                 memory_budget: int | None = None, progress: Callable[[str], None] | None = None,
-                blas_threads: int = BLAS_THREADS) -> Outcome:
+                blas_threads: int | None = BLAS_THREADS) -> Outcome:
     """Load, compile and write one spec; errors become an Outcome (unless ``raise_errors``).
 
     ``progress`` is called with each stage's name as it starts (``"reading"``, the stages of

@@ -55,12 +55,15 @@ def hoist_view(problem: TrackingProblem, sol: Solution) -> tuple[TrackingProblem
 
 
 def compile_problem(compiled: CompiledSpec, progress: Callable[[str], None] | None = None,
-                    blas_threads: int = BLAS_THREADS) -> CompileResult:
+                    blas_threads: int | None = BLAS_THREADS) -> CompileResult:
     """Solve a :class:`~gltrack.spec.build.CompiledSpec` and derive everything the writers need.
 
     ``progress`` (optional) is called with the name of each stage as it starts (``"solve"``,
     ``"error estimate"``, ``"limits"``); ``blas_threads`` bounds the BLAS threads of the
-    solves (:data:`~gltrack.constants.BLAS_THREADS`; the environment is not consulted)."""
+    solves (:data:`~gltrack.constants.BLAS_THREADS`; the environment is not consulted), or None
+    where the caller set them for the process (:func:`gltrack.cli.entry.main`)."""
+    if blas_threads is None:  # set for the whole process before BLAS was loaded (the CLI)
+        return _compile(compiled, progress or _quiet)
     with threadpool_limits(limits=blas_threads, user_api="blas"):
         return _compile(compiled, progress or _quiet)
 

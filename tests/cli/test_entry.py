@@ -67,3 +67,20 @@ def test_plain_compile_does_not_load_typer(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
     assert out.stdout.split()[:3] == ["0", "False", "False"], out.stderr
+
+
+def test_a_plain_compile_runs_blas_on_one_thread_whatever_the_environment(tmp_path):
+    """The fast path sets the BLAS thread count before numpy loads (not threadpoolctl per
+    compile): a fresh process told to use 2 threads compiles, and its BLAS pools have 1."""
+    import os
+    import subprocess
+
+    code = ("import sys; from gltrack.cli.entry import main; "
+            f"rc = main(['compile', {str(PAPER)!r}, '-o', {str(tmp_path)!r}, '-q']); "
+            "from threadpoolctl import threadpool_info; "
+            "print(rc, sorted({i['num_threads'] for i in threadpool_info() if i['user_api'] == 'blas'}))")
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="2", OMP_NUM_THREADS="2")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["0", "[1]"]
+    assert (tmp_path / "paper-crane" / "report.json").exists()
