@@ -101,3 +101,22 @@ MAX_STREAM_SAMPLES = 20_000_000
 SHAPERS = ("zv", "zvd")
 #: simulators of ``gltrack verify``
 SIMULATORS = ("linear", "spherical", "mujoco")
+
+#: ``robust.residual`` is verified on a dense grid over the parameter ranges: each interval
+#: between neighbouring scenarios cut in this many ...
+ROBUST_DENSE_PER_INTERVAL = 12
+#: ... fewer for several parameters, the grid product at most this many points
+ROBUST_DENSE_MAX = 2000
+#: exchange rounds (dense-grid violators added as constraints, solved again) before a robust
+#: program that cannot keep its residual bound over the range is refused
+ROBUST_EXCHANGE_ROUNDS = 4
+#: relative excess of the residual bound over ``robust.residual`` that counts as a violation
+#: (the solver meets the imposed cones to about 1e-9)
+ROBUST_EXCHANGE_TOL = 1e-6
+#: ... and at a point that is already a constraint, the excess accepted as the solver's
+#: accuracy (an interior point method that ends AlmostSolved meets the cones to about 1e-5)
+ROBUST_ACCURACY = 1e-4
+#: the dense grid's peaks of the residual bound within this fraction of ``robust.residual``
+#: are refined between the grid points (the vertex of a parabola), at most this many
+ROBUST_REFINE_NEAR = 0.02
+ROBUST_REFINE_MAX = 50

@@ -74,7 +74,7 @@ from ..gls.problem import Solution, TrackingProblem
 from .checks import LimitSet
 
 __all__ = ["solve_hard", "HardResult", "build_qp", "QP", "MARGIN", "SplineGrid", "interval_cost_gram",
-           "natural_sizes", "spline_solution"]
+           "natural_sizes", "spline_solution", "spline_transition"]
 
 #: limits are reduced by this relative margin in the interior-point solve
 MARGIN = 1e-7
@@ -284,6 +284,14 @@ def interval_cost_gram(problem: TrackingProblem) -> np.ndarray:
     ``problem``; zero weights give the tracking part alone)."""
     E, Q, _ = _augmented(problem)
     return _gram(E, Q, problem.reference.dt)
+
+
+def spline_transition(problem: TrackingProblem) -> tuple[np.ndarray, np.ndarray]:
+    """``Phi, Gamma`` of one grid interval, ``z_{k+1} = Phi z_k + Gamma w_k`` (as in
+    :func:`build_qp`, without the cost and constraints)."""
+    E, _, grid = _augmented(problem)
+    X = la.expm(E * problem.reference.dt)
+    return X[:grid.nz, :grid.nz], X[:grid.nz, grid.nz:]
 
 
 def build_qp(problem: TrackingProblem, lset: LimitSet) -> QP:

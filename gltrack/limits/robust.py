@@ -38,6 +38,14 @@ amplitude of each axis: the exact bound of the load's distance from the final wa
 Models whose free response can grow (an eigenvalue with a positive real part, or a
 defective one) are refused.
 
+Over the whole range.  The bound is promised for every model of the parameter ranges, a
+semi-infinite constraint; it is imposed at the scenarios and the midpoints between them,
+then (an exchange method) verified on a dense grid over the ranges and, between its points,
+at the vertex of the parabola through each high peak; the bumps above the limit become
+constraint models (only their end states ``x(T) = G u + g``, a linear map of the shared
+input: no states) and the program is solved again, at most
+:data:`~gltrack.constants.ROBUST_EXCHANGE_ROUNDS` times, else refused.
+
 Solved with Clarabel on scaled data (the sizes of the nominal problem's unconstrained
 optimum); the interior point solution is kept (limits reduced by the relative
 :data:`~gltrack.limits.hard.MARGIN`).  The KKT system is block banded (per knot: the shared
@@ -46,6 +54,7 @@ input and every scenario's states), so one solve is linear in ``n`` (and in ``N`
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import clarabel
@@ -54,14 +63,21 @@ import scipy.linalg as la
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from ..constants import (
+    ROBUST_ACCURACY,
+    ROBUST_EXCHANGE_ROUNDS,
+    ROBUST_EXCHANGE_TOL,
+    ROBUST_REFINE_MAX,
+    ROBUST_REFINE_NEAR,
+)
 from ..errors import IllPosedError, LimitUnattainable, SolveError
 from ..gls.discretise import rest_conditions
 from ..gls.problem import Solution, TrackingProblem
 from .checks import LimitSet
-from .hard import MARGIN, QP, build_qp, interval_cost_gram, natural_sizes, spline_solution
+from .hard import MARGIN, QP, build_qp, interval_cost_gram, natural_sizes, spline_solution, spline_transition
 
 __all__ = ["RobustResult", "solve_robust", "residual_groups", "residual_bound", "free_residual",
-           "simulate_spline"]
+           "simulate_spline", "end_deviations"]
 
 
 @dataclass
@@ -138,18 +154,46 @@ def residual_bound(groups: list[np.ndarray], e: np.ndarray) -> float:
 
 def free_residual(model, e: np.ndarray, points: int = 4000) -> float:
     """``max_tau |C e^{A tau} e|``, sampled over twice the longest modal period (or five
-    time constants): the residual motion itself (the bound's check)."""
-    lam = np.linalg.eigvals(model.A)
+    time constants): the residual motion itself (the bound's check).  Evaluated in the
+    eigenbasis where it is well conditioned, else by stepping ``e^{A h}``."""
+    A, C = np.asarray(model.A, float), np.asarray(model.C, float)
+    lam, V = np.linalg.eig(A)
     spans = [2 * 2 * np.pi / abs(li.imag) for li in lam if abs(li.imag) > 1e-12]
     spans += [5.0 / abs(li.real) for li in lam if abs(li.imag) <= 1e-12 and abs(li.real) > 1e-12]
     horizon = max(spans) if spans else 1.0
-    h = horizon / points
-    step = la.expm(model.A * h)
+    tau = np.linspace(0.0, horizon, points + 1)
+    if np.linalg.cond(V) < 1e8:
+        coef = np.linalg.solve(V, np.asarray(e, complex))
+        Y = (C @ V) @ (np.exp(np.outer(lam, tau)) * coef[:, None])
+        return float(np.linalg.norm(Y.real, axis=0).max())
+    step = la.expm(A * (horizon / points))
     x, best = np.array(e, float), 0.0
     for _ in range(points + 1):
-        best = max(best, float(np.linalg.norm(model.C @ x)))
+        best = max(best, float(np.linalg.norm(C @ x)))
         x = step @ x
     return best
+
+
+def end_deviations(problem: TrackingProblem, models: list, inputs_z: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``x_s(T) - xf_s`` ``(len(models), p)``: each model driven from rest by the input
+    spline (knot values ``inputs_z`` ``(n, (m+1) q)``, interval values ``w``), the exact
+    transition (all models at once)."""
+    if not models:
+        return np.zeros((0, problem.model.p))
+    p = problem.model.p
+    Pxx, Pxu, Gx, x0, xf = [], [], [], [], []
+    for md in models:
+        pr = TrackingProblem(md, problem.reference, problem.mus, problem.support)
+        Phi, Gam = spline_transition(pr)
+        Pxx.append(Phi[:p, :p]); Pxu.append(Phi[:p, p:]); Gx.append(Gam[:p])
+        rc = rest_conditions(pr)
+        x0.append(rc.x0); xf.append(rc.xf)
+    Pxx, Pxu, Gx = np.array(Pxx), np.array(Pxu), np.array(Gx)
+    forced = np.einsum("mij,kj->mki", Pxu, inputs_z[:-1]) + np.einsum("mij,kj->mki", Gx, w)
+    x = np.array(x0, float)
+    for k in range(inputs_z.shape[0] - 1):
+        x = np.einsum("mij,mj->mi", Pxx, x) + forced[:, k]
+    return x - np.array(xf, float)
 
 
 def simulate_spline(qp: QP, x0: np.ndarray, inputs_z: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -217,12 +261,216 @@ def _tracking_square(G: np.ndarray, c: np.ndarray, n: int, nz: int, size: int) -
 def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, objective: str = "mean",
                  residual: float | None = None, hold: float | None = None,
                  values: list[dict] | None = None, check_models: list | None = None,
-                 check_values: list[dict] | None = None, max_iter: int = 400) -> RobustResult:
+                 check_values: list[dict] | None = None, dense_models: list | None = None,
+                 dense_values: list[dict] | None = None, dense_shape: tuple[int, ...] | None = None,
+                 model_at: Callable[[dict], object] | None = None, max_rounds: int = ROBUST_EXCHANGE_ROUNDS,
+                 max_iter: int = 400) -> RobustResult:
     """The robust program of the module docstring for the scenario ``models`` (each a
     :class:`~gltrack.core.model.LinearModel` with the inputs and outputs of
     ``problem.model``, the nominal one); ``lset``'s limits are enforced.  ``check_models``:
     further models where only the residual bound is imposed (no tracking cost: the points
-    between the scenarios, so that the bound holds across the range)."""
+    between the scenarios).
+
+    ``dense_models`` (with ``residual``; a grid of ``dense_shape``, C order, over the
+    parameter ranges): the residual bound is a constraint for every model of the range, a
+    semi-infinite one.  It is verified on the dense grid after each solve; the local maxima
+    of the bound above ``residual`` become constraint models and the program is solved again
+    (an exchange method), at most ``max_rounds`` times; a bound still broken then is refused
+    (:class:`LimitUnattainable`): the program would not keep its promise.  With ``model_at``
+    (parameter values -> model) the peaks of the bound are also refined between the grid
+    points (the vertex of the parabola through a peak and its neighbours)."""
+    check_models = list(check_models or [])
+    check_values = list(check_values) if check_values else [{} for _ in check_models]
+    dense_models = list(dense_models or []) if residual is not None else []
+    kw = dict(objective=objective, residual=residual, hold=hold, values=values, max_iter=max_iter, cache={})
+    res = _solve_once(problem, models, lset, check_models=check_models, check_values=check_values, **kw)
+    if not dense_models:
+        return res
+    dense_values = list(dense_values) if dense_values else [{} for _ in dense_models]
+    shape = tuple(dense_shape) if dense_shape else (len(dense_models),)
+    groups = [residual_groups(md) for md in dense_models]
+    coords = _axis_coords(dense_values, shape)
+    n, q, nuz = problem.reference.n, problem.model.q, (problem.m + 1) * problem.model.q
+    added: list[dict] = []
+    rounds = 0
+    while True:
+        V = res.vector
+        u = (V[:n * nuz].reshape(n, nuz), V[n * nuz:n * nuz + (n - 1) * q].reshape(n - 1, q))
+        ends = end_deviations(problem, dense_models, *u)
+        bounds = np.array([residual_bound(g, e) for g, e in zip(groups, ends)])
+        # between the grid points: the vertex of the parabola through each high peak and its
+        # neighbours (per axis), evaluated on its own model
+        vert_of: dict[int, int] = {}
+        pts_values, pts_models, pts_groups = list(dense_values), list(dense_models), list(groups)
+        if model_at is not None:
+            high = [i for i in _local_maxima(bounds, np.ones(len(bounds), bool), shape)
+                    if bounds[i] >= residual * (1 - ROBUST_REFINE_NEAR)]
+            for i in sorted(high, key=lambda i: -bounds[i])[:ROBUST_REFINE_MAX]:
+                vv = _vertex(bounds, shape, coords, i, dense_values[i])
+                if vv is not None:
+                    md = model_at(vv)
+                    vert_of[i] = len(pts_values)
+                    pts_values.append(vv); pts_models.append(md); pts_groups.append(residual_groups(md))
+        vends = end_deviations(problem, pts_models[len(dense_models):], *u)
+        ends = np.vstack([ends, vends])
+        bounds = np.r_[bounds, [residual_bound(g, e) for g, e in zip(pts_groups[len(dense_models):], vends)]]
+        over = bounds > residual * (1 + ROBUST_EXCHANGE_TOL)
+        fresh = over & ~_already(pts_values, list(values or []) + check_values)
+        if not fresh.any():
+            # a point that is already a constraint: a solver accuracy matter, not a gap
+            # between the constraint points
+            if over.any() and bounds.max() > residual * (1 + ROBUST_ACCURACY):
+                j = int(np.argmax(bounds))
+                raise SolveError(f"robust residual: the solver met the residual bound at {_where(pts_values[j])} "
+                                 f"only to {bounds[j] / residual - 1:.2g} relative (a constraint point; status "
+                                 f"{res.status})")
+            break
+        worst = int(np.argmax(bounds))
+        if rounds >= max_rounds:
+            raise LimitUnattainable(
+                f"robust residual: the bound {residual:g} cannot be kept over the whole parameter range: after "
+                f"{rounds} exchange rounds ({len(check_models)} constraint points between the scenarios) the "
+                f"residual bound at {_where(pts_values[worst])} is {bounds[worst]:.4g} (residual "
+                f"{free_residual(pts_models[worst], ends[worst]):.4g}), {int(over.sum())} of {len(bounds)} "
+                "points checked break it; raise robust.residual, add scenarios or narrow robust.params")
+        nd = len(dense_models)
+        picks = _local_maxima(np.where(fresh[:nd], bounds[:nd], -np.inf), fresh[:nd], shape)
+        # each bump of the bound above the limit: its peak, and where refined the vertex and the
+        # grid neighbours that are over as well (the peak moves once it is held down)
+        new = []
+        for i in set(picks) | {i for i, j in vert_of.items() if fresh[j]}:
+            j = vert_of.get(i)
+            if j is not None and fresh[j]:
+                new.append(j)
+                new += [k for k in [i, *_neighbours(i, shape)] if fresh[k]]
+            elif fresh[i]:
+                new.append(i)
+        new = list(dict.fromkeys(new))
+        for i in new:
+            check_models.append(pts_models[i]); check_values.append(dict(pts_values[i]))
+            added.append(dict(pts_values[i]))
+        rounds += 1
+        res = _solve_once(problem, models, lset, check_models=check_models, check_values=check_values, **kw)
+    actual = np.array([free_residual(md, e) for md, e in zip(pts_models, ends)])
+    i, j = int(np.argmax(actual)), int(np.argmax(bounds))
+    res.info["worst_residual_range"] = {
+        "residual": float(actual[i]), "params": dict(pts_values[i]),
+        "bound": float(bounds[j]), "bound_params": dict(pts_values[j]),
+        "points": len(pts_models), "grid": list(shape), "refined": len(pts_models) - len(dense_models),
+        "exchange_rounds": rounds, "added": added}
+    res.info["worst_residual"] = max(res.info["worst_residual"], float(actual[i]))
+    return res
+
+
+def _neighbours(i: int, shape: tuple[int, ...]) -> list[int]:
+    """Flat indices of the axis neighbours of grid point ``i``."""
+    idx = np.unravel_index(i, shape)
+    out = []
+    for d in range(len(shape)):
+        for step in (-1, 1):
+            k = idx[d] + step
+            if 0 <= k < shape[d]:
+                nb = list(idx)
+                nb[d] = k
+                out.append(int(np.ravel_multi_index(nb, shape)))
+    return out
+
+
+def _axis_coords(values: list[dict], shape: tuple[int, ...]) -> list[np.ndarray]:
+    """The grid's coordinates along each axis (``values`` in C order over ``shape``)."""
+    if not values or not values[0]:
+        return [np.zeros(k) for k in shape]
+    keys = list(values[0])
+    P = np.array([[v[k] for k in keys] for v in values]).reshape(*shape, len(keys))
+    out = []
+    for d in range(len(shape)):
+        sl = [0] * len(shape)
+        sl[d] = slice(None)
+        out.append(P[tuple(sl)][:, d])
+    return out
+
+
+def _vertex(bounds: np.ndarray, shape: tuple[int, ...], coords: list[np.ndarray], i: int,
+            at: dict) -> dict | None:
+    """The vertex of the parabola through grid point ``i`` (a local maximum) and its two
+    neighbours, per axis (interior points only); None where it is the grid point."""
+    b = bounds.reshape(shape)
+    idx = np.unravel_index(i, shape)
+    keys = list(at)
+    out = dict(at)
+    moved = False
+    for d, key in enumerate(keys):
+        k = idx[d]
+        if not 0 < k < shape[d] - 1:
+            continue
+        lo, hi = list(idx), list(idx)
+        lo[d], hi[d] = k - 1, k + 1
+        bm, b0, bp = b[tuple(lo)], b[idx], b[tuple(hi)]
+        curv = bm - 2 * b0 + bp
+        if curv >= 0:
+            continue
+        h = 0.5 * (coords[d][k + 1] - coords[d][k - 1])
+        off = float(np.clip(0.5 * h * (bm - bp) / curv, -0.5 * h, 0.5 * h))
+        if off != 0.0:
+            out[key] = float(coords[d][k] + off)
+            moved = True
+    return out if moved else None
+
+
+def _already(points: list[dict], constrained: list[dict]) -> np.ndarray:
+    """Which of ``points`` are among ``constrained`` (to rounding)."""
+    if not constrained or not points:
+        return np.zeros(len(points), bool)
+    keys = list(points[0])
+    P = np.array([[pt[k] for k in keys] for pt in points])
+    Q = np.array([[pt.get(k, np.nan) for k in keys] for pt in constrained])
+    close = np.isclose(P[:, None, :], Q[None, :, :], rtol=1e-12, atol=0.0).all(axis=2)
+    return close.any(axis=1)
+
+
+def _where(values: dict) -> str:
+    return ", ".join(f"{k} = {v:.6g}" for k, v in values.items()) or "the nominal model"
+
+
+def _local_maxima(bounds: np.ndarray, over: np.ndarray, shape: tuple[int, ...]) -> list[int]:
+    """Flat indices of the grid points above the bound (``over``) that are not below any of
+    their axis neighbours: one new constraint per bump of the bound."""
+    b = bounds.reshape(shape)
+    peak = over.reshape(shape).copy()
+    for d in range(b.ndim):
+        lo = [slice(None)] * b.ndim; hi = [slice(None)] * b.ndim
+        lo[d], hi[d] = slice(0, -1), slice(1, None)
+        peak[tuple(lo)] &= b[tuple(lo)] >= b[tuple(hi)]
+        peak[tuple(hi)] &= b[tuple(hi)] >= b[tuple(lo)]
+    return [int(i) for i in np.flatnonzero(peak.ravel())]
+
+
+def _end_map(problem: TrackingProblem, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``G, g`` with ``x(T) = G u + g`` for the model of ``problem`` started at ``x0``: ``u``
+    the input spline's unknowns (knot values, then interval values, as in the robust
+    vector); ``x(T) = Pxx^(n-1) x0 + sum_k Pxx^(n-2-k) (Pxu z_k + Gx w_k)``."""
+    n, p = problem.reference.n, problem.model.p
+    Phi, Gam = spline_transition(problem)
+    Pxx, Pxu, Gx = Phi[:p, :p], Phi[:p, p:], Gam[:p]
+    nuz, q = Pxu.shape[1], Gx.shape[1]
+    Gz = np.zeros((n, p, nuz))
+    Gw = np.zeros((n - 1, p, q))
+    Pk = np.eye(p)
+    for k in range(n - 2, -1, -1):  # Pk = Pxx^(n-2-k)
+        Gz[k] = Pk @ Pxu
+        Gw[k] = Pk @ Gx
+        Pk = Pk @ Pxx
+    G = np.hstack([Gz.transpose(1, 0, 2).reshape(p, n * nuz), Gw.transpose(1, 0, 2).reshape(p, (n - 1) * q)])
+    return G, Pk @ x0
+
+
+def _solve_once(problem: TrackingProblem, models: list, lset: LimitSet, *, objective: str = "mean",
+                residual: float | None = None, hold: float | None = None,
+                values: list[dict] | None = None, check_models: list | None = None,
+                check_values: list[dict] | None = None, max_iter: int = 400,
+                cache: dict | None = None) -> RobustResult:
+    """One solve of the program with the residual imposed at the scenarios and at
+    ``check_models``; ``cache`` keeps each model's QP pieces between exchange rounds."""
     if objective not in ("mean", "worst"):
         raise IllPosedError(f"robust objective must be 'mean' or 'worst', got {objective!r}")
     ref = problem.reference
@@ -233,13 +481,19 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
     if n_obj == 0:
         raise IllPosedError("robust: no scenario")
     check_models = list(check_models or []) if residual is not None else []
-    obj_models = list(models)
-    models = obj_models + check_models
-    N = len(models)
+    models = list(models)
+    N = n_obj  # the scenarios carry states; the check models only their end states (a linear map of u)
+    cache = {} if cache is None else cache
     probs = [TrackingProblem(md, ref, problem.mus, problem.support) for md in models]
     empty = LimitSet(lset.axes)
-    qp_nom = build_qp(problem, lset)
-    qps = [build_qp(pr, empty) for pr in probs]
+    if "nominal" not in cache:
+        cache["nominal"] = build_qp(problem, lset)
+    qp_nom = cache["nominal"]
+    qps = []
+    for md, pr in zip(models, probs):
+        if id(md) not in cache:
+            cache[id(md)] = (md, build_qp(pr, empty))
+        qps.append(cache[id(md)][1])
     grid = qp_nom.grid
     nz, gsize = grid.nz, grid.size
     nuz = (m + 1) * q
@@ -259,7 +513,8 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
     is_input[np.arange(n * nz).reshape(n, nz)[:, :p].ravel()] = False
     # ---- residual groups (needed before the variable count)
     groups = [residual_groups(md) for md in models] if residual is not None else [[] for _ in models]
-    naux = sum(len(g) for g in groups if len(g) > 1)
+    cgroups = [residual_groups(md) for md in check_models]
+    naux = sum(len(g) for g in groups + cgroups if len(g) > 1)
     nt = 1 if objective == "worst" else 0
     NV = NX + naux + nt
     # ---- equalities: each scenario's dynamics and start; the input's rest conditions once;
@@ -285,6 +540,18 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
         eq_rhs.append(qp.beq[sel])
     Aeq = sp.vstack(eq_blocks).tocsr()
     beq = np.concatenate(eq_rhs)
+    ends = []  # per check model: x(T) = G u + g (u: the shared input, the first NU unknowns), and xf
+    for md in check_models:
+        key = ("end", id(md))
+        if key not in cache:
+            pr = TrackingProblem(md, ref, problem.mus, problem.support)
+            rc = rest_conditions(pr)
+            if (np.abs(rc.u0 - rc0.u0).max(initial=0) > 1e-9 * max(1.0, float(np.abs(rc0.u0).max(initial=0)))
+                    or np.abs(rc.uf - rc0.uf).max(initial=0) > 1e-9 * max(1.0, float(np.abs(rc0.uf).max(initial=0)))):
+                raise IllPosedError("robust: the models of the range need different rest inputs at the ends of "
+                                    "the path (their static gains differ); one shared input cannot rest at both")
+            cache[key] = (md, *_end_map(pr, rc.x0), rc.xf)
+        ends.append(cache[key][1:])
     # ---- objective
     if objective == "mean":
         P = sp.csr_matrix((NV, NV))
@@ -363,6 +630,20 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
             A[1:, xsel] = -M
             bvec[1:] = -M @ xf
             cones.append((A.tocsr(), bvec, residual))
+        if len(gs) > 1:
+            row = sp.csr_matrix((np.ones(len(taus)), (np.zeros(len(taus), int), taus)), shape=(1, NV))
+            lin_blocks.append(row); lin_rhs.append(np.array([residual])); lin_scale.append(np.array([residual]))
+    for (G, g, xf), gs in zip(ends, cgroups):
+        taus = []
+        for M in gs:
+            k = M.shape[0]
+            head = sp.csr_matrix(([-1.0], ([0], [aux])), shape=(1, NV)) if len(gs) > 1 else sp.csr_matrix((1, NV))
+            if len(gs) > 1:
+                taus.append(aux)
+                aux += 1
+            body = sp.hstack([sp.csr_matrix(-M @ G), sp.csr_matrix((k, NV - NU))])
+            cones.append((sp.vstack([head, body]).tocsr(), np.r_[residual if len(gs) == 1 else 0.0, M @ (g - xf)],
+                          residual))
         if len(gs) > 1:
             row = sp.csr_matrix((np.ones(len(taus)), (np.zeros(len(taus), int), taus)), shape=(1, NV))
             lin_blocks.append(row); lin_rhs.append(np.array([residual])); lin_scale.append(np.array([residual]))
@@ -461,11 +742,10 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
     scen = []
     costs = []
     checks = []
-    for s in range(n_obj, N):
-        xs_ = V[NU + s * n * p:NU + (s + 1) * n * p].reshape(n, p)
-        fig = figures(models[s], xs_, groups[s])
-        checks.append({"params": dict(check_values[s - n_obj]) if check_values else {},
-                       "residual": fig["residual"], "residual_bound": fig["residual_bound"]})
+    for i, (md, (G, g, xf), gs) in enumerate(zip(check_models, ends, cgroups)):
+        e = G @ V[:NU] + g - xf
+        checks.append({"params": dict(check_values[i]) if check_values else {},
+                       "residual": free_residual(md, e), "residual_bound": residual_bound(gs, e)})
     for s in range(n_obj):
         xs_ = V[NU + s * n * p:NU + (s + 1) * n * p].reshape(n, p)
         v_s = np.concatenate([np.hstack([xs_, Uz]).ravel(), W.ravel()])

@@ -65,7 +65,9 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
     if robust is not None:
         res = solve_robust(problem, robust.models, lset, objective=robust.objective, residual=robust.residual,
                            hold=robust.hold, values=robust.values, check_models=robust.check_models,
-                           check_values=robust.check_values)
+                           check_values=robust.check_values, dense_models=robust.dense_models,
+                           dense_values=robust.dense_values, dense_shape=robust.dense_shape,
+                           model_at=robust.model_at)
         sol = res.solution
         checks = limit_checks(sol.t, sol.du, lset)
         # the largest of the scenarios' equality-constrained KKT estimates (each scenario's

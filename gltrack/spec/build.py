@@ -14,7 +14,7 @@ import math
 import os
 import re
 import stat
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +28,8 @@ from ..constants import (
     MAX_GRID_REFINEMENT,
     MAX_STREAM_SAMPLES,
     MEMORY_BUDGET_ENV,
+    ROBUST_DENSE_MAX,
+    ROBUST_DENSE_PER_INTERVAL,
     SOLVERS,
     UR_PERIOD,
 )
@@ -124,6 +126,13 @@ class RobustSetup:
     objective: str
     residual: float | None
     hold: float | None
+    #: with ``residual``: a dense grid over the ranges (``dense_shape``, C order) where the
+    #: solve verifies the residual bound and adds violators as constraints (exchange rounds)
+    dense_values: list[dict[str, float]] = field(default_factory=list)
+    dense_models: list[LinearModel] = field(default_factory=list)
+    dense_shape: tuple[int, ...] = ()
+    #: parameter values -> the model there (for points between the dense grid's)
+    model_at: Any = None
 
 
 def robust_setup(spec: Spec, lines: dict | None = None, source: str = "<spec>") -> RobustSetup | None:
@@ -139,6 +148,7 @@ def robust_setup(spec: Spec, lines: dict | None = None, source: str = "<spec>") 
                             "(weights: auto is not supported with robust)")
     known = mdl.params.model_dump() if isinstance(mdl, CraneModel) else dict(mdl.params)
     axes: list[np.ndarray] = []
+    ranges: list[tuple[float, float]] = []
     nominal: dict[str, float] = {}
     for name, ends in rb.params.items():
         loc = ("robust", "params", name)
@@ -159,6 +169,7 @@ def robust_setup(spec: Spec, lines: dict | None = None, source: str = "<spec>") 
         if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
             raise located_error(source, lines, loc, f"must be [lo, hi] with lo <= hi, got [{lo:g}, {hi:g}]")
         nominal[name] = nom
+        ranges.append((lo, hi))
         k = rb.scenarios
         axes.append(np.array([0.5 * (lo + hi)]) if k == 1 else np.linspace(lo, hi, k))
     names = tuple(rb.params)
@@ -184,8 +195,33 @@ def robust_setup(spec: Spec, lines: dict | None = None, source: str = "<spec>") 
             fpts = np.column_stack([g[odd].ravel() for g in fg])
             check_values = [dict(zip(names, map(float, pt))) for pt in fpts]
     check_models = [_scenario_model(spec, lines, source, names, val) for val in check_values]
+    dense_values: list[dict[str, float]] = []
+    dense_shape: tuple[int, ...] = ()
+    if rb.residual is not None:
+        dense = _dense_axes(axes, ranges)
+        dense_shape = tuple(len(a) for a in dense)
+        dg = np.meshgrid(*dense, indexing="ij")
+        dense_values = [dict(zip(names, map(float, pt))) for pt in np.column_stack([g.ravel() for g in dg])]
+    dense_models = [_scenario_model(spec, lines, source, names, val) for val in dense_values]
     return RobustSetup(names, nominal, values, models, check_values, check_models, rb.objective, rb.residual,
-                       rb.hold)
+                       rb.hold, dense_values, dense_models, dense_shape,
+                       functools.partial(_scenario_model, spec, lines, source, names))
+
+
+def _dense_axes(axes: list[np.ndarray], ranges: list[tuple[float, float]]) -> list[np.ndarray]:
+    """Per parameter, the dense grid where the residual bound is verified: each interval
+    between neighbouring scenarios cut in :data:`~gltrack.constants.ROBUST_DENSE_PER_INTERVAL`
+    (fewer for several parameters, the grid product at most
+    :data:`~gltrack.constants.ROBUST_DENSE_MAX` points); the whole range, also with one
+    scenario (the bound is promised over the range)."""
+    intervals = [max(len(a) - 1, 1) for a in axes]
+    per = ROBUST_DENSE_PER_INTERVAL
+    while per > 1 and np.prod([k * per + 1 for k in intervals]) > ROBUST_DENSE_MAX:
+        per -= 1
+    out = []
+    for a, k, (lo, hi) in zip(axes, intervals, ranges):
+        out.append(np.array([lo]) if hi == lo else np.linspace(lo, hi, k * per + 1))
+    return out
 
 
 def _scenario_model(spec: Spec, lines: dict, source: str, names: tuple[str, ...], val: dict[str, float]) -> LinearModel:

@@ -22,7 +22,7 @@ from support.systems import random_stable_system
 from gltrack.compile.compiler import compile_problem
 from gltrack.core.hermite import SetpointPath
 from gltrack.core.model import LinearModel, crane2d
-from gltrack.errors import IllPosedError, SpecError
+from gltrack.errors import IllPosedError, LimitUnattainable, SpecError
 from gltrack.gls.driver import solve_accepted
 from gltrack.gls.problem import TrackingProblem
 from gltrack.limits.checks import LimitSet, limit_set
@@ -243,6 +243,53 @@ def _simulate(prob, sol, length):
     return rms, free_residual(md, sim.x[-1] - xf)
 
 
+def _sway_amplitude(prob, sol, length):
+    """The crane's sway amplitude after the end, ``hypot`` of both axes' ``hypot(e, e'/w)``,
+    from an ODE integration of the written setpoints (not the modal code)."""
+    ref = prob.reference
+    md = crane2d(length, 0.419)
+    x0 = np.zeros(4)
+    x0[[0, 2]] = ref.xi[0]
+    sim = simulate_linear(md, SetpointPath(ref.dt, sol.du[0], sol.du[1], sol.du[2]), x0, sol.t)
+    e = sim.x[-1].copy()
+    e[[0, 2]] -= ref.xi[-1]
+    w = np.sqrt(9.81 / length)
+    return float(np.hypot(np.hypot(e[0], e[1] / w), np.hypot(e[2], e[3] / w)))
+
+
+@pytest.mark.slow
+def test_residual_bound_holds_between_the_constraint_points():
+    """The exchange rounds: with them the sway amplitude of the written setpoints (ODE) stays
+    within the bound on 39 lengths off every grid (no scenario, midpoint or dense point);
+    without them (the bound at the scenarios and midpoints only) it does not: on this case it
+    rises to about 5.16 mm between 1.0 and 1.05 of nominal."""
+    spec, lines, prob, rb = _spec(dt=0.01)
+    lset = limit_set(spec.limits, prob.model.inputs)
+    kw = dict(residual=rb.residual, values=rb.values, check_models=rb.check_models, check_values=rb.check_values)
+    res = solve_robust(prob, rb.models, lset, dense_models=rb.dense_models, dense_values=rb.dense_values,
+                       dense_shape=rb.dense_shape, model_at=rb.model_at, **kw)
+    old = solve_robust(prob, rb.models, lset, **kw)
+    L0 = prob.model.params["length"]
+    offs = np.linspace(0.8, 1.2, 41)[1:-1] + 0.2 / 480  # between the dense points
+    assert np.abs(offs[:, None] - np.linspace(0.8, 1.2, 49)[None, :]).min() > 1e-4
+    after = [_sway_amplitude(prob, res.solution, L0 * f) for f in offs]
+    before = [_sway_amplitude(prob, old.solution, L0 * f) for f in offs]
+    assert max(after) <= 0.005 * (1 + 1e-4), max(after)
+    assert max(before) > 0.005 * 1.02, max(before)
+    rng = res.info["worst_residual_range"]
+    assert rng["exchange_rounds"] >= 1 and rng["bound"] <= 0.005 * (1 + 1e-4)
+    assert max(after) <= rng["bound"] * (1 + 1e-4)  # the refined peaks are the largest
+
+
+def test_exchange_refuses_a_bound_it_cannot_keep():
+    """Rounds capped at zero: the broken bound between the scenarios is refused with the figure."""
+    spec, lines, prob, rb = _spec(dt=0.02)
+    with pytest.raises(LimitUnattainable, match=r"cannot be kept over the whole parameter range.*length = "):
+        solve_robust(prob, rb.models, limit_set(spec.limits, prob.model.inputs), residual=rb.residual,
+                     values=rb.values, check_models=[], dense_models=rb.dense_models, dense_values=rb.dense_values,
+                     dense_shape=rb.dense_shape, max_rounds=0)
+
+
 def test_hold_bounds_the_input_during_the_dwells():
     spec, lines, prob, rb = _spec(ROBUST + "  hold: 0.01\n", dt=0.02)
     res = solve_robust(prob, rb.models, limit_set(spec.limits, prob.model.inputs), residual=rb.residual,
@@ -273,7 +320,7 @@ def test_paper_crane_target_of_issue_15(tmp_path):
     worst = max(r for _, r in figs)
     rms = figs[6][0]
     assert worst <= 0.005 * (1 + 1e-4), worst
-    assert worst <= 4.93e-3  # ZVD's 4.86 mm to 1.5 %
+    assert worst <= 4.86e-3  # ZVD's 4.86 mm (gltrack verify --sweep's zvd_linear_residual_dev: 4.856 mm)
     assert rms <= 0.026, rms
     rep = res.report["robust"]
     assert rep["worst_residual"] <= 0.005 * (1 + 1e-4)
@@ -294,6 +341,12 @@ def test_report_json_has_the_robust_block(tmp_path):
     for sc in rb["scenarios"]:
         assert {"params", "rms_error", "max_error", "residual", "tracking_cost"} <= set(sc)
         assert sc["residual"] <= 0.005 * (1 + 1e-5)
-    assert len(rb["residual_checks"]) == 4
-    assert rb["worst_residual"] == max(s["residual"] for s in rb["scenarios"] + rb["residual_checks"])
+    rng = rb["worst_residual_range"]
+    assert rng["points"] == 49 + rng["refined"] and rng["grid"] == [49] and 0 <= rng["exchange_rounds"] <= 4
+    # the midpoints, then the points each exchange round added
+    assert len(rb["residual_checks"]) == 4 + len(rng["added"])
+    assert [c["params"] for c in rb["residual_checks"][4:]] == rng["added"]
+    assert rng["bound"] <= 0.005 * (1 + 1e-4) and rng["residual"] <= rng["bound"] * (1 + 1e-9)
+    assert rb["worst_residual"] == pytest.approx(
+        max([rng["residual"]] + [s["residual"] for s in rb["scenarios"] + rb["residual_checks"]]), rel=1e-9)
     assert rep["ok"] is True
