@@ -13,7 +13,7 @@ import scipy.sparse.linalg as spla
 from ..constants import ERROR_ESTIMATE_MAX_N
 from ..gls.driver import check_controllable, solve_accepted
 from ..gls.problem import Solution, TrackingProblem
-from .auto import auto_weights
+from .auto import AutoResult, auto_weights
 from .checks import LimitCheck, limit_checks, limit_set
 from .hard import build_qp, solve_hard
 from .robust import solve_robust
@@ -21,7 +21,7 @@ from .robust import solve_robust
 if TYPE_CHECKING:
     from ..spec.build import CompiledSpec
 
-__all__ = ["solve_for_limits", "kkt_condition_estimate"]
+__all__ = ["solve_for_limits", "kkt_condition_estimate", "auto_search"]
 
 
 def kkt_condition_estimate(problem: TrackingProblem, lset) -> float:
@@ -48,6 +48,26 @@ def kkt_condition_estimate(problem: TrackingProblem, lset) -> float:
         np.random.set_state(state)
 
 
+def auto_search(compiled: CompiledSpec, problem: TrackingProblem, lset) -> AutoResult:
+    """``weights: auto``'s search on the nominal program (with the error estimate the compile
+    would make); for a robust program too.
+
+    The criterion of ``weights: auto`` is the smallest time constant at which the optimal
+    motion keeps the limits *by itself*; a robust program enforces its limits as hard
+    constraints (like ``enforce: hard``, which is why that refuses ``auto``), so on the robust
+    program every tau keeps them and the criterion would drive tau to the bottom of its range
+    (no smoothing: the spikes at the ends the issue saw without limits).  Hence the tau that
+    the path and the nominal model need, found by the nominal search with its refusals (limits
+    unattainable by weighting, the tracking tolerance), sets the robust program's
+    smoothness; the robust program then enforces the limits on top."""
+    w = compiled.spec.weights
+    want = compiled.spec.error_estimate  # as the nominal compile decides (compiler.compile_problem)
+    if want is None:
+        want = problem.reference.n <= ERROR_ESTIMATE_MAX_N
+    return auto_weights(problem, lset, ratio=w.ratio, tau_range=tuple(w.range), tolerance=w.tolerance,
+                        method=compiled.solver, error_estimate=want)
+
+
 def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution, list[LimitCheck], dict]:
     """Solve a compiled spec the way its ``weights`` and ``limits.enforce`` ask.
 
@@ -63,6 +83,13 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
     w = spec.weights
     robust = getattr(compiled, "robust", None)
     if robust is not None:
+        if getattr(w, "mode", None) == "auto":
+            # the weights the nominal program's search picks (auto_search), then the robust
+            # program with them
+            auto = auto_search(compiled, problem, lset)
+            problem = auto.problem
+            extra["weights"] = {**auto.report(), "for": "the nominal program (weights: auto's search; a robust "
+                                "program enforces its limits as hard limits)"}
         res = solve_robust(problem, robust.models, lset, objective=robust.objective, residual=robust.residual,
                            hold=robust.hold, values=robust.values, check_models=robust.check_models,
                            check_values=robust.check_values, dense_models=robust.dense_models,
@@ -77,11 +104,7 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
         extra["robust"] = {"params": {nm: robust.nominal[nm] for nm in robust.names}, **res.report()}
         return problem, sol, checks, extra
     if getattr(w, "mode", None) == "auto":
-        want = spec.error_estimate  # as the compile will decide (compiler.compile_problem)
-        if want is None:
-            want = problem.reference.n <= ERROR_ESTIMATE_MAX_N
-        res = auto_weights(problem, lset, ratio=w.ratio, tau_range=tuple(w.range), tolerance=w.tolerance,
-                           method=compiled.solver, error_estimate=want)
+        res = auto_search(compiled, problem, lset)
         problem, sol, checks = res.problem, res.solution, res.checks
         extra["weights"] = res.report()
     elif lset.enforce == "hard":

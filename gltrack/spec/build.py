@@ -143,9 +143,6 @@ def robust_setup(spec: Spec, lines: dict | None = None, source: str = "<spec>") 
         return None
     lines = lines or {}
     mdl = spec.model
-    if isinstance(spec.weights, AutoWeightsSpec):
-        raise located_error(source, lines, ("robust",), "a robust program needs fixed weights {mu1, mu2} "
-                            "(weights: auto is not supported with robust)")
     known = mdl.params.model_dump() if isinstance(mdl, CraneModel) else dict(mdl.params)
     axes: list[np.ndarray] = []
     ranges: list[tuple[float, float]] = []

@@ -11,6 +11,7 @@ discretisation error); ODE integration of the written setpoints on perturbed mod
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -65,11 +66,33 @@ def test_robust_block_errors_are_located(tmp_path, block, where, words):
     assert msg.startswith(f"{path}:") and msg.split(":")[1].isdigit(), msg  # file:line: key: message
 
 
-def test_robust_needs_fixed_weights(tmp_path):
-    path = tmp_path / "auto.yaml"
-    path.write_text(f"name: auto\n{PAPER_MODEL}{PAPER_REF}weights: auto\n{LIMITS}{ROBUST}")
-    with pytest.raises(SpecError, match="robust.*fixed weights"):
-        load_spec(path)
+@pytest.mark.slow
+def test_auto_weights_are_the_nominal_search(tmp_path):
+    """``weights: auto`` with ``robust:``: the weights are those the nominal program's search
+    picks (the spec without ``robust:``, compiled on its own), the robust program is solved
+    with them, and the limits hold on the written setpoints (checked here from the arrays)."""
+    text = f"{PAPER_MODEL}{PAPER_REF.replace('dt: 0.01', 'dt: 0.02')}weights: auto\n{LIMITS}"
+    (tmp_path / "rb.yaml").write_text(f"name: rb\n{text}{ROBUST}")
+    (tmp_path / "nom.yaml").write_text(f"name: nom\n{text}")
+    res = compile_problem(load_spec(tmp_path / "rb.yaml"))
+    nom = compile_problem(load_spec(tmp_path / "nom.yaml"))
+    w, wn = res.report["weights"], nom.report["weights"]
+    assert w["mode"] == "auto" and "nominal program" in w["for"]
+    assert (w["tau"], w["mu1"], w["mu2"]) == (wn["tau"], wn["mu1"], wn["mu2"])
+    assert w["mu1"] == pytest.approx(w["tau"]) and w["mu2"] == pytest.approx(w["tau"] ** 2)
+    # the robust program was solved with them: its nominal-model figures are not the nominal program's
+    rb = res.report["robust"]
+    assert rb["nominal"]["rms_error"] > 5 * nom.report["metrics"]["rms_error"]
+    assert rb["worst_residual_range"]["bound"] <= 0.005 * (1 + 1e-4)
+    du = res.solution.du
+    assert res.ok and np.abs(du[1]).max() <= 1.0 * (1 + 1e-9) and np.abs(du[2]).max() <= 8.0 * (1 + 1e-9)
+    c = load_spec(tmp_path / "rb.yaml")
+    r = c.robust
+    direct = solve_robust(replace(c.problem, mus=(w["mu1"], w["mu2"])), r.models,
+                          limit_set(c.spec.limits, c.problem.model.inputs), residual=r.residual, values=r.values,
+                          check_models=r.check_models, check_values=r.check_values, dense_models=r.dense_models,
+                          dense_values=r.dense_values, dense_shape=r.dense_shape, model_at=r.model_at)
+    assert np.abs(direct.solution.du[0] - du[0]).max() <= 1e-9
 
 
 def test_relative_and_absolute_ranges_and_grid():
