@@ -120,3 +120,6 @@ ROBUST_ACCURACY = 1e-4
 #: are refined between the grid points (the vertex of a parabola), at most this many
 ROBUST_REFINE_NEAR = 0.02
 ROBUST_REFINE_MAX = 50
+#: ``objective: worst``: a scenario outside the active set whose tracking cost exceeds the
+#: worst of the active ones by more than this (relative) joins it
+ROBUST_WORST_TOL = 1e-7

@@ -69,6 +69,7 @@ from ..constants import (
     ROBUST_EXCHANGE_TOL,
     ROBUST_REFINE_MAX,
     ROBUST_REFINE_NEAR,
+    ROBUST_WORST_TOL,
 )
 from ..errors import IllPosedError, LimitUnattainable, SolveError
 from ..gls.discretise import rest_conditions
@@ -282,8 +283,39 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
     check_models = list(check_models or [])
     check_values = list(check_values) if check_values else [{} for _ in check_models]
     dense_models = list(dense_models or []) if residual is not None else []
-    kw = dict(objective=objective, residual=residual, hold=hold, values=values, max_iter=max_iter, cache={})
-    res = _solve_once(problem, models, lset, check_models=check_models, check_values=check_values, **kw)
+    cache: dict = {}
+    kw = dict(objective=objective, residual=residual, hold=hold, max_iter=max_iter, cache=cache)
+    models = list(models)
+    active = _corners(values, len(models))
+    worst_rounds = [0]
+
+    def solve(cm: list, cv: list) -> RobustResult:
+        if objective != "worst" or len(models) == 1:
+            return _solve_once(problem, models, lset, values=values, check_models=cm, check_values=cv, **kw)
+        # objective: worst, an exchange on the scenarios too: the epigraph J_s <= t only for an
+        # active set (the others carry no states, only their end conditions); a scenario
+        # whose cost is above t joins it, until none is (then t is the worst over all)
+        while True:
+            act = sorted(active)
+            res = _solve_once(problem, [models[i] for i in act], lset,
+                              values=[values[i] for i in act] if values else None, check_models=cm,
+                              check_values=cv, passive=[md for i, md in enumerate(models) if i not in active],
+                              **kw)
+            scen = _scenario_figures(problem, models, values, res.vector, cache)
+            costs = np.array([sc["tracking_cost"] for sc in scen])
+            top = max(costs[i] for i in act)
+            over = [i for i in range(len(models)) if i not in active and costs[i] > top * (1 + ROBUST_WORST_TOL)]
+            if not over:
+                break
+            active.update(over)
+            worst_rounds[0] += 1
+        res.scenarios = scen
+        res.info.update(mean_tracking_cost=float(costs.mean()), worst_tracking_cost=float(costs.max()),
+                        active_scenarios=len(active), worst_rounds=worst_rounds[0],
+                        worst_residual=max([res.info["worst_residual"]] + [sc["residual"] for sc in scen]))
+        return res
+
+    res = solve(check_models, check_values)
     if not dense_models:
         return res
     dense_values = list(dense_values) if dense_values else [{} for _ in dense_models]
@@ -350,7 +382,7 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
             check_models.append(pts_models[i]); check_values.append(dict(pts_values[i]))
             added.append(dict(pts_values[i]))
         rounds += 1
-        res = _solve_once(problem, models, lset, check_models=check_models, check_values=check_values, **kw)
+        res = solve(check_models, check_values)
     actual = np.array([free_residual(md, e) for md, e in zip(pts_models, ends)])
     i, j = int(np.argmax(actual)), int(np.argmax(bounds))
     res.info["worst_residual_range"] = {
@@ -445,6 +477,55 @@ def _local_maxima(bounds: np.ndarray, over: np.ndarray, shape: tuple[int, ...]) 
     return [int(i) for i in np.flatnonzero(peak.ravel())]
 
 
+def _figures(problem: TrackingProblem, model, x: np.ndarray, groups_m) -> dict:
+    """Tracking rms/max of the states ``x`` of ``model``, its residual and its bound."""
+    ref = problem.reference
+    err = np.linalg.norm(x @ model.C.T - ref.xi, axis=1)
+    e = x[-1] - rest_conditions(TrackingProblem(model, ref, problem.mus, problem.support)).xf
+    out = {"rms_error": float(np.sqrt(np.mean(err**2))), "max_error": float(err.max()),
+           "residual": free_residual(model, e)}
+    try:
+        gm = groups_m if groups_m else residual_groups(model)
+        out["residual_bound"] = residual_bound(gm, e)
+    except IllPosedError:
+        out["residual_bound"] = None
+    return out
+
+
+def _scenario_figures(problem: TrackingProblem, models: list, values: list[dict] | None, V: np.ndarray,
+                      cache: dict) -> list[dict]:
+    """Per scenario, from the shared input alone (its states by the exact transition, as the
+    program's equalities have them): the figures and the tracking cost."""
+    ref, m = problem.reference, problem.m
+    n, q = ref.n, problem.model.q
+    nuz = (m + 1) * q
+    Uz, W = V[:n * nuz].reshape(n, nuz), V[n * nuz:n * nuz + (n - 1) * q].reshape(n - 1, q)
+    empty = LimitSet(problem.model.inputs)
+    out = []
+    for s, md in enumerate(models):
+        pr = TrackingProblem(md, ref, problem.mus, problem.support)
+        if id(md) not in cache:
+            cache[id(md)] = (md, build_qp(pr, empty))
+        qp = cache[id(md)][1]
+        x = simulate_spline(qp, rest_conditions(pr).x0, Uz, W)
+        v = np.concatenate([np.hstack([x, Uz]).ravel(), W.ravel()])
+        Ptr = _interval_sum(interval_cost_gram(TrackingProblem(md, ref, (0.0,) * m, problem.support)), n, qp.grid.nz)
+        cost = float(0.5 * v @ (Ptr @ v) + qp.c @ v + qp.const)
+        out.append({"params": dict(values[s]) if values else {}, **_figures(problem, md, x, None),
+                    "tracking_cost": cost})
+    return out
+
+
+def _corners(values: list[dict] | None, count: int) -> set[int]:
+    """The scenarios at a corner of the parameter grid (every parameter at an end of its
+    range): where the worst tracking cost usually is, the first active set of ``worst``."""
+    if not values or not values[0]:
+        return set(range(count))
+    P = np.array([[v[k] for k in values[0]] for v in values])
+    at_end = np.isclose(P, P.min(axis=0)) | np.isclose(P, P.max(axis=0))
+    return {int(i) for i in np.nonzero(at_end.all(axis=1))[0]} or set(range(count))
+
+
 def _end_map(problem: TrackingProblem, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``G, g`` with ``x(T) = G u + g`` for the model of ``problem`` started at ``x0``: ``u``
     the input spline's unknowns (knot values, then interval values, as in the robust
@@ -468,9 +549,11 @@ def _solve_once(problem: TrackingProblem, models: list, lset: LimitSet, *, objec
                 residual: float | None = None, hold: float | None = None,
                 values: list[dict] | None = None, check_models: list | None = None,
                 check_values: list[dict] | None = None, max_iter: int = 400,
-                cache: dict | None = None) -> RobustResult:
+                cache: dict | None = None, passive: list | None = None) -> RobustResult:
     """One solve of the program with the residual imposed at the scenarios and at
-    ``check_models``; ``cache`` keeps each model's QP pieces between exchange rounds."""
+    ``check_models``; ``cache`` keeps each model's QP pieces between exchange rounds.
+    ``passive``: scenarios whose cost is left out (``objective: worst``, below the worst): no
+    states, only their end conditions (the residual bound, or rest without one)."""
     if objective not in ("mean", "worst"):
         raise IllPosedError(f"robust objective must be 'mean' or 'worst', got {objective!r}")
     ref = problem.reference
@@ -481,6 +564,11 @@ def _solve_once(problem: TrackingProblem, models: list, lset: LimitSet, *, objec
     if n_obj == 0:
         raise IllPosedError("robust: no scenario")
     check_models = list(check_models or []) if residual is not None else []
+    passive = list(passive or [])
+    n_pass = len(passive) if residual is not None else 0
+    if residual is not None:  # the passive scenarios' residual: like the check models'
+        check_models = passive + check_models
+        check_values = [{} for _ in passive] + list(check_values or [{} for _ in check_models[len(passive):]])
     models = list(models)
     N = n_obj  # the scenarios carry states; the check models only their end states (a linear map of u)
     cache = {} if cache is None else cache
@@ -538,10 +626,7 @@ def _solve_once(problem: TrackingProblem, models: list, lset: LimitSet, *, objec
         sel = np.nonzero(keep)[0]
         eq_blocks.append(_remap(A[sel], None, maps[s], (len(sel), NV)))
         eq_rhs.append(qp.beq[sel])
-    Aeq = sp.vstack(eq_blocks).tocsr()
-    beq = np.concatenate(eq_rhs)
-    ends = []  # per check model: x(T) = G u + g (u: the shared input, the first NU unknowns), and xf
-    for md in check_models:
+    def end_of(md):  # x(T) = G u + g (u: the shared input, the first NU unknowns), and xf
         key = ("end", id(md))
         if key not in cache:
             pr = TrackingProblem(md, ref, problem.mus, problem.support)
@@ -551,7 +636,16 @@ def _solve_once(problem: TrackingProblem, models: list, lset: LimitSet, *, objec
                 raise IllPosedError("robust: the models of the range need different rest inputs at the ends of "
                                     "the path (their static gains differ); one shared input cannot rest at both")
             cache[key] = (md, *_end_map(pr, rc.x0), rc.xf)
-        ends.append(cache[key][1:])
+        return cache[key][1:]
+
+    if residual is None:  # the passive scenarios end at rest
+        for md in passive:
+            G, g, xf = end_of(md)
+            eq_blocks.append(sp.hstack([sp.csr_matrix(G), sp.csr_matrix((G.shape[0], NV - NU))]).tocsr())
+            eq_rhs.append(xf - g)
+    Aeq = sp.vstack(eq_blocks).tocsr()
+    beq = np.concatenate(eq_rhs)
+    ends = [end_of(md) for md in check_models]
     # ---- objective
     if objective == "mean":
         P = sp.csr_matrix((NV, NV))
@@ -728,16 +822,7 @@ def _solve_once(problem: TrackingProblem, models: list, lset: LimitSet, *, objec
         solution.residuals["boundary_max"] = float(max(np.abs(v).max() for v in bc))
     # ---- figures
     def figures(model, x, groups_m):
-        err = np.linalg.norm(x @ model.C.T - ref.xi, axis=1)
-        e = x[-1] - rest_conditions(TrackingProblem(model, ref, problem.mus, problem.support)).xf
-        out = {"rms_error": float(np.sqrt(np.mean(err**2))), "max_error": float(err.max()),
-               "residual": free_residual(model, e)}
-        try:
-            gm = groups_m if groups_m else residual_groups(model)
-            out["residual_bound"] = residual_bound(gm, e)
-        except IllPosedError:
-            out["residual_bound"] = None
-        return out
+        return _figures(problem, model, x, groups_m)
 
     scen = []
     costs = []
@@ -755,6 +840,7 @@ def _solve_once(problem: TrackingProblem, models: list, lset: LimitSet, *, objec
         entry = {"params": dict(values[s]) if values else {}, **figures(models[s], xs_, groups[s]),
                  "tracking_cost": cost}
         scen.append(entry)
+    checks = checks[n_pass:]
     nomfig = figures(nominal, x_nom, None)
     u = solution.du[0]
     excursion = 0.0

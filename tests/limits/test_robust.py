@@ -28,7 +28,7 @@ from gltrack.gls.driver import solve_accepted
 from gltrack.gls.problem import TrackingProblem
 from gltrack.limits.checks import LimitSet, limit_set
 from gltrack.limits.hard import build_qp, solve_hard
-from gltrack.limits.robust import free_residual, residual_bound, residual_groups, solve_robust
+from gltrack.limits.robust import _solve_once, free_residual, residual_bound, residual_groups, solve_robust
 from gltrack.spec.build import compile_spec, load_spec, parse_spec, robust_setup
 from gltrack.verify.simulate import simulate_linear
 
@@ -249,6 +249,29 @@ def test_worst_objective_against_the_cvxpy_model():
     # each program is optimal for its own objective
     assert worst.info["worst_tracking_cost"] <= mean.info["worst_tracking_cost"] * (1 + 1e-6)
     assert mean.info["mean_tracking_cost"] <= worst.info["mean_tracking_cost"] * (1 + 1e-6)
+
+
+def test_worst_active_set_equals_the_full_epigraph():
+    """``objective: worst`` solves the epigraph on an active set of scenarios (first the grid's
+    corners) and adds those above the worst: the result is the full epigraph program's (every
+    scenario's J_s <= t).  The scenarios are labelled so that the worst one (the shortest rope)
+    is not a corner: the exchange has to add it."""
+    spec, lines, prob, rb = _spec(dt=0.05)
+    lset = limit_set(spec.limits, prob.model.inputs)
+    L0 = prob.model.params["length"]
+    models = [crane2d(L0 * f, 0.419) for f in (1.0, 1.2, 0.8)]
+    labels = [{"k": 0.0}, {"k": 2.0}, {"k": 1.0}]
+    ex = solve_robust(prob, models, lset, objective="worst", residual=0.005, values=labels)
+    full = _solve_once(prob, models, lset, objective="worst", residual=0.005, values=labels)
+    assert ex.info["worst_rounds"] >= 1 and ex.info["active_scenarios"] == 3
+    assert ex.objective == pytest.approx(full.objective, rel=1e-6)
+    assert ex.info["worst_tracking_cost"] == pytest.approx(full.info["worst_tracking_cost"], rel=1e-6)
+    assert [sc["params"] for sc in ex.scenarios] == labels
+    for a, b in zip(ex.scenarios, full.scenarios):
+        assert a["tracking_cost"] == pytest.approx(b["tracking_cost"], rel=1e-5)
+    # a shorter range whose worst is a corner: one solve, the corners only
+    two = solve_robust(prob, models[:2], lset, objective="worst", residual=0.005, values=labels[:2])
+    assert two.info["worst_rounds"] == 0
 
 
 # --------------------------------------------------------------------------- hold and the paper target
