@@ -123,3 +123,7 @@ ROBUST_REFINE_MAX = 50
 #: ``objective: worst``: a scenario outside the active set whose tracking cost exceeds the
 #: worst of the active ones by more than this (relative) joins it
 ROBUST_WORST_TOL = 1e-7
+#: ... plus this fraction of the path's largest extent: the end states are known to the
+#: solver's precision of the motion (measured: 2e-8 m on a 0.32 m path), which matters for
+#: bounds of a fraction of a millimetre
+ROBUST_MOTION_TOL = 1e-6

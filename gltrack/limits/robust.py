@@ -67,6 +67,7 @@ from ..constants import (
     ROBUST_ACCURACY,
     ROBUST_EXCHANGE_ROUNDS,
     ROBUST_EXCHANGE_TOL,
+    ROBUST_MOTION_TOL,
     ROBUST_REFINE_MAX,
     ROBUST_REFINE_NEAR,
     ROBUST_WORST_TOL,
@@ -322,6 +323,9 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
     shape = tuple(dense_shape) if dense_shape else (len(dense_models),)
     groups = [residual_groups(md) for md in dense_models]
     coords = _axis_coords(dense_values, shape)
+    # the end states are known to the solver's precision of the motion, not of the residual:
+    # an absolute floor of ROBUST_MOTION_TOL of the path's extent
+    floor = ROBUST_MOTION_TOL * max(float(np.ptp(problem.reference.xi, axis=0).max()), 1e-300)
     n, q, nuz = problem.reference.n, problem.model.q, (problem.m + 1) * problem.model.q
     added: list[dict] = []
     rounds = 0
@@ -346,12 +350,12 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
         vends = end_deviations(problem, pts_models[len(dense_models):], *u)
         ends = np.vstack([ends, vends])
         bounds = np.r_[bounds, [residual_bound(g, e) for g, e in zip(pts_groups[len(dense_models):], vends)]]
-        over = bounds > residual * (1 + ROBUST_EXCHANGE_TOL)
+        over = bounds > residual * (1 + ROBUST_EXCHANGE_TOL) + floor
         fresh = over & ~_already(pts_values, list(values or []) + check_values)
         if not fresh.any():
             # a point that is already a constraint: a solver accuracy matter, not a gap
             # between the constraint points
-            if over.any() and bounds.max() > residual * (1 + ROBUST_ACCURACY):
+            if over.any() and bounds.max() > residual * (1 + ROBUST_ACCURACY) + floor:
                 j = int(np.argmax(bounds))
                 raise SolveError(f"robust residual: the solver met the residual bound at {_where(pts_values[j])} "
                                  f"only to {bounds[j] / residual - 1:.2g} relative (a constraint point; status "
