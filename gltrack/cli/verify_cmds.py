@@ -89,6 +89,12 @@ def _f(v, fmt="{:.3e}"):
     return "-" if v is None else fmt.format(v)
 
 
+def _own_label(doc: dict) -> str:
+    """The verified program's name in the tables: "robust GLS" beside its nominal program."""
+    nominal = any(b.get("shaper", {}).get("kind") == "nominal" for b in doc.get("baselines", {}).values())
+    return "robust GLS" if nominal else "GLS"
+
+
 def _print_verify(result) -> None:
     from rich.table import Table
 
@@ -105,8 +111,9 @@ def _print_verify(result) -> None:
                   else _f(m["residual_dev"], "{:.2e} (dev)"),
                   status)
 
+    me = _own_label(doc)
     for s, m in doc["simulators"].items():
-        row("GLS", s, m, "[green]OK[/green]" if m["ok"] else "[red]FAIL[/red]")
+        row(me, s, m, "[green]OK[/green]" if m["ok"] else "[red]FAIL[/red]")
     for k, b in doc.get("baselines", {}).items():
         for s, m in b["simulators"].items():
             label = ("nominal GLS" if k == "nominal" else
@@ -116,12 +123,14 @@ def _print_verify(result) -> None:
     con = _console()
     con.print(t)
     for sw in doc.get("sweeps", []):
-        st = Table(title=f"sensitivity to {sw['param']} (nominal {sw['nominal']:g}): max dev ref / residual sway")
+        st = Table(title=f"sensitivity to {sw['param']} (nominal {sw['nominal']:g}): max dev ref / residual sway; last "
+                           "row: the worst residual distance from the final waypoint")
         st.add_column(sw["param"], justify="right")
         if sw["relative"] is not None:
             st.add_column("mismatch", justify="right")
-        cols = [("GLS", s, rows) for s, rows in sw["gls"].items()]
-        cols += [(k.upper(), s, rows) for k, per in sw["baselines"].items() for s, rows in per.items()]
+        cols = [(me, s, rows) for s, rows in sw["gls"].items()]
+        cols += [("nominal GLS" if k == "nominal" else k.upper(), s, rows) for k, per in sw["baselines"].items()
+                 for s, rows in per.items()]
         for lab, s, _ in cols:
             st.add_column(f"{lab} {s}", justify="right")
         for i, v in enumerate(sw["values"]):
@@ -132,6 +141,10 @@ def _print_verify(result) -> None:
                 cells.append(f"{r['max_dev_reference']:.3e} / " + (f"{sway:.3f}°" if sway is not None
                                                                    else f"{r['residual_dev']:.2e}"))
             st.add_row(*cells)
+        # the residual as a distance (m: the unit of robust.residual), the worst over the sweep
+        worst = [max(r["residual_dev"] for r in rows) for _, _, rows in cols]
+        st.add_row(*(["worst", "resid. [m]"] if sw["relative"] is not None else ["worst resid. [m]"]),
+                   *[f"{w:.3e}" for w in worst], end_section=False)
         con.print(st)
 
 

@@ -160,6 +160,9 @@ def build_report(files: dict[str, bytes | str]) -> str:
         for s, why in ver.get("skipped", {}).items():
             parts.append(f"<p>{_e(s)}: skipped: {_e(why)}</p>")
         base = ver.get("baselines")
+        # beside its nominal program (the spec without robust:) the program is the robust one
+        me = "robust GLS" if any(b.get("shaper", {}).get("kind") == "nominal" for b in (base or {}).values()) \
+            else "GLS"
         if base:
             parts.append("<h2>GLS against input shaping</h2><p>The baselines send the reference path, shaped with a "
                          "ZV or ZVD shaper tuned to the nominal pendulum, directly as trolley command. Peaks are of the "
@@ -174,7 +177,7 @@ def build_report(files: dict[str, bytes | str]) -> str:
             grid = [c for c in rep.get("limits", []) if c.get("stream") != "cycle"]
             rows = []
             for s, met in ver.get("simulators", {}).items():
-                rows.append([f"GLS ({_e(s)})"] + [_num(met.get(k)) for k, _ in _SIM_COLS[:2]]
+                rows.append([f"{me} ({_e(s)})"] + [_num(met.get(k)) for k, _ in _SIM_COLS[:2]]
                             + [_num(met.get(k)) for k, _ in _SIM_COLS[3:6]] + ["0", worst(grid, "velocity"),
                                                                                 worst(grid, "acceleration")])
             broken = []
@@ -182,7 +185,8 @@ def build_report(files: dict[str, bytes | str]) -> str:
                 if not b.get("within_limits", True):
                     broken.append(k.upper())
                 for s, met in b["simulators"].items():
-                    rows.append([f"{_e(k.upper())} ({_e(s)})"] + [_num(met.get(c)) for c, _ in _SIM_COLS[:2]]
+                    name = "nominal GLS" if k == "nominal" else k.upper()
+                    rows.append([f"{_e(name)} ({_e(s)})"] + [_num(met.get(c)) for c, _ in _SIM_COLS[:2]]
                                 + [_num(met.get(c)) for c, _ in _SIM_COLS[3:6]]
                                 + [_num(b["shaper"]["delay_s"]), worst(b["limits"], "velocity"),
                                    worst(b["limits"], "acceleration")])
@@ -199,7 +203,8 @@ def build_report(files: dict[str, bytes | str]) -> str:
             header = [f"{sw['param']} [{unit.strip()}]" if unit else sw["param"]] + \
                 (["mismatch"] if sw.get("relative") is not None else [])
             cols = []
-            for label, per in [("GLS", sw["gls"])] + [(k.upper(), v) for k, v in sw.get("baselines", {}).items()]:
+            for label, per in [(me, sw["gls"])] + [("nominal GLS" if k == "nominal" else k.upper(), v)
+                                                    for k, v in sw.get("baselines", {}).items()]:
                 for s, rws in per.items():
                     cols.append((f"{label} {s}", rws))
             for lab, _ in cols:
@@ -215,7 +220,7 @@ def build_report(files: dict[str, bytes | str]) -> str:
                     cell = _num(sway)
                     if sway_tol is not None and sway is not None and sway > sway_tol:
                         cell = f'<span class="fail">{cell}</span>'
-                        if lab.startswith("GLS"):
+                        if lab.startswith(me):
                             over.append(f"{lab} {sway:.3g}° at {sw['param']} = {v:.4g}"
                                         + (f" ({mismatch})" if mismatch else ""))
                     row += [_num(rws[i]["max_dev_reference"]), cell]
