@@ -14,7 +14,8 @@ from support.cli import run_cli
 
 ROOT = Path(__file__).resolve().parents[2]
 README = (ROOT / "README.md").read_text()
-SPECS = ["paper-crane", "paper-crane-limited", "paper-crane-hard", "paper-crane-robot", "flexible-axis"]
+SPECS = ["paper-crane", "paper-crane-limited", "paper-crane-hard", "paper-crane-robot", "flexible-axis",
+         "paper-crane-robust"]
 
 
 def ticks(text: str) -> list[str]:
@@ -34,13 +35,32 @@ def test_report_json_top_level_keys(reports):
     keys = [k for k in ticks(row) if k not in ("rms_error", "max_error", "max_tilt_deg", "quantity", "axis", "limit",
                                                 "peak", "k", "t", "bytes", "sha256", "samples", "t_first", "t_last", "norm",
                                                 "method", "support", "fallback", "max_error_t")]
-    assert {"manifest", "residuals", "limit_mode", "hard", "export"} <= set(keys), keys
-    optional = {"hard": "paper-crane-hard", "export": "paper-crane-robot"}
+    assert {"manifest", "residuals", "limit_mode", "hard", "robust", "export"} <= set(keys), keys
+    # promised with a block of the spec: in the report with it, and only with it
+    optional = {"hard": "paper-crane-hard", "export": "paper-crane-robot", "robust": "paper-crane-robust"}
     for key in keys:
         for name, rep in reports.items():
-            if key in optional and optional[key] != name:
+            if key in optional:
+                assert (key in rep) == (optional[key] == name), (key, name)
                 continue
             assert key in rep, (key, name)
+
+
+def test_robust_keys(reports):
+    m = re.search(r"`report\.json` `robust` holds (.*?)dwells\)\.", README, re.S)
+    rb = reports["paper-crane-robust"]["robust"]
+    nested = {"params", "rms_error", "max_error", "residual", "residual_bound", "tracking_cost", "bound",
+              "bound_params", "points", "grid", "refined", "exchange_rounds", "added"}
+    keys = ticks(m.group(1))
+    assert {"scenarios", "worst_residual_range", "residual_checks", "dwell_excursion"} <= set(keys), keys
+    for key in keys:
+        if key not in nested:
+            assert key in rb, key
+    for key in ("params", "rms_error", "max_error", "residual", "residual_bound", "tracking_cost"):
+        assert all(key in sc for sc in rb["scenarios"]), key
+    for key in ("residual", "params", "bound", "bound_params", "points", "grid", "refined", "exchange_rounds",
+                "added"):
+        assert key in rb["worst_residual_range"], key
 
 
 def test_auto_weights_keys(reports):
