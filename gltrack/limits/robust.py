@@ -176,20 +176,25 @@ def free_residual(model, e: np.ndarray, points: int = 4000) -> float:
     return best
 
 
-def end_deviations(problem: TrackingProblem, models: list, inputs_z: np.ndarray, w: np.ndarray) -> np.ndarray:
+def end_deviations(problem: TrackingProblem, models: list, inputs_z: np.ndarray, w: np.ndarray,
+                   cache: dict | None = None) -> np.ndarray:
     """``x_s(T) - xf_s`` ``(len(models), p)``: each model driven from rest by the input
     spline (knot values ``inputs_z`` ``(n, (m+1) q)``, interval values ``w``), the exact
-    transition (all models at once)."""
+    transition (all models at once; ``cache`` keeps each model's transition)."""
     if not models:
         return np.zeros((0, problem.model.p))
     p = problem.model.p
     Pxx, Pxu, Gx, x0, xf = [], [], [], [], []
+    cache = {} if cache is None else cache
     for md in models:
-        pr = TrackingProblem(md, problem.reference, problem.mus, problem.support)
-        Phi, Gam = spline_transition(pr)
-        Pxx.append(Phi[:p, :p]); Pxu.append(Phi[:p, p:]); Gx.append(Gam[:p])
-        rc = rest_conditions(pr)
-        x0.append(rc.x0); xf.append(rc.xf)
+        key = ("transition", id(md))
+        if key not in cache:
+            pr = TrackingProblem(md, problem.reference, problem.mus, problem.support)
+            Phi, Gam = spline_transition(pr)
+            rc = rest_conditions(pr)
+            cache[key] = (md, Phi[:p, :p], Phi[:p, p:], Gam[:p], rc.x0, rc.xf)
+        _, a, b, g, r0, rf = cache[key]
+        Pxx.append(a); Pxu.append(b); Gx.append(g); x0.append(r0); xf.append(rf)
     Pxx, Pxu, Gx = np.array(Pxx), np.array(Pxu), np.array(Gx)
     forced = np.einsum("mij,kj->mki", Pxu, inputs_z[:-1]) + np.einsum("mij,kj->mki", Gx, w)
     x = np.array(x0, float)
@@ -332,7 +337,7 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
     while True:
         V = res.vector
         u = (V[:n * nuz].reshape(n, nuz), V[n * nuz:n * nuz + (n - 1) * q].reshape(n - 1, q))
-        ends = end_deviations(problem, dense_models, *u)
+        ends = end_deviations(problem, dense_models, *u, cache=cache)
         bounds = np.array([residual_bound(g, e) for g, e in zip(groups, ends)])
         # between the grid points: the vertex of the parabola through each high peak and its
         # neighbours (per axis), evaluated on its own model
