@@ -317,7 +317,7 @@ def solve_robust(problem: TrackingProblem, models: list, lset: LimitSet, *, obje
             worst_rounds[0] += 1
         res.scenarios = scen
         res.info.update(mean_tracking_cost=float(costs.mean()), worst_tracking_cost=float(costs.max()),
-                        active_scenarios=len(active), worst_rounds=worst_rounds[0],
+                        scenario_count=len(models), active_scenarios=len(active), worst_rounds=worst_rounds[0],
                         worst_residual=max([res.info["worst_residual"]] + [sc["residual"] for sc in scen]))
         return res
 

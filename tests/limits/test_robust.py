@@ -239,6 +239,7 @@ def test_worst_objective_against_the_cvxpy_model():
     worst = solve_robust(prob, rb.models, lset, objective="worst", residual=rb.residual, values=rb.values)
     mean = solve_robust(prob, rb.models, lset, objective="mean", residual=rb.residual, values=rb.values)
     value, _ = _cvxpy_robust(prob, rb.models, lset, rb.residual, objective="worst")
+    assert worst.info["scenario_count"] == 3 and len(worst.scenarios) == 3  # whatever the active set
     # CVXPY's epigraph solve stops short (Clarabel through CVXPY reaches only 6 % above): its
     # point is feasible for the same problem, so it bounds the optimum from above
     assert worst.objective <= value * (1 + 1e-6)
@@ -263,7 +264,7 @@ def test_worst_active_set_equals_the_full_epigraph():
     labels = [{"k": 0.0}, {"k": 2.0}, {"k": 1.0}]
     ex = solve_robust(prob, models, lset, objective="worst", residual=0.005, values=labels)
     full = _solve_once(prob, models, lset, objective="worst", residual=0.005, values=labels)
-    assert ex.info["worst_rounds"] >= 1 and ex.info["active_scenarios"] == 3
+    assert ex.info["worst_rounds"] >= 1 and ex.info["active_scenarios"] == 3 and ex.info["scenario_count"] == 3
     assert ex.objective == pytest.approx(full.objective, rel=1e-6)
     assert ex.info["worst_tracking_cost"] == pytest.approx(full.info["worst_tracking_cost"], rel=1e-6)
     assert [sc["params"] for sc in ex.scenarios] == labels
@@ -271,7 +272,7 @@ def test_worst_active_set_equals_the_full_epigraph():
         assert a["tracking_cost"] == pytest.approx(b["tracking_cost"], rel=1e-5)
     # a shorter range whose worst is a corner: one solve, the corners only
     two = solve_robust(prob, models[:2], lset, objective="worst", residual=0.005, values=labels[:2])
-    assert two.info["worst_rounds"] == 0
+    assert two.info["worst_rounds"] == 0 and two.info["scenario_count"] == 2
 
 
 # --------------------------------------------------------------------------- hold and the paper target
