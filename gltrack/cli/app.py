@@ -159,7 +159,30 @@ def summary_table(rows, width: int | None = None):
 def _summary(rows) -> None:
     from rich.console import Console
 
-    Console(stderr=False, highlight=False, width=None if sys.stdout.isatty() else 100).print(summary_table(rows))
+    con = Console(stderr=False, highlight=False, width=None if sys.stdout.isatty() else 100)
+    con.print(summary_table(rows))
+    for line in robust_lines(rows):
+        con.print(line, markup=False)
+
+
+def robust_lines(rows) -> list[str]:
+    """One line per robust program under the summary: its err is the nominal model's, and
+    what the residual bound gives over the range."""
+    out = []
+    for _path, data, _status in rows:
+        rb = data[1].report.get("robust") if data is not None else None
+        if rb is None:
+            continue
+        names = ", ".join(rb["params"])
+        line = (f"{data[0].name}: robust over {names} ({rb['scenario_count']} scenarios, objective {rb['objective']}); "
+                "err is the nominal model's")
+        rng = rb.get("worst_residual_range")
+        if rng is not None:
+            at = ", ".join(f"{k} = {v:.4g}" for k, v in rng["params"].items())
+            line += (f"; residual <= {1e3 * rb['residual_limit']:.3g} mm over the range: worst {1e3 * rng['residual']:.3g}"
+                     f" mm at {at} ({rng['points']} models checked, {rng['exchange_rounds']} exchange rounds)")
+        out.append(line)
+    return out
 
 
 @app.command("schema")

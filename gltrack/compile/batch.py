@@ -46,6 +46,15 @@ class Outcome:
         return (self.path, self.data, ExitStatus(self.status))
 
 
+def _robust_brief(rb: dict) -> dict:
+    """The summary line's part of report.json's robust block."""
+    rng = rb.get("worst_residual_range")
+    return {"params": dict(rb["params"]), "scenario_count": rb["scenario_count"], "objective": rb["objective"],
+            "residual_limit": rb["residual_limit"],
+            "worst_residual_range": None if rng is None else {k: rng[k] for k in ("residual", "params", "points",
+                                                                                    "exchange_rounds")}}
+
+
 def violation_message(path: str, c: LimitCheck) -> str:
     where = f" on the {c.cycle:g} s controller stream" if getattr(c, "cycle", 0.0) else ""
     return f"{path}: limit violated: {c.describe()}{where}"
@@ -90,7 +99,8 @@ def compile_one(path: str | Path, out: str | Path, solver: str | None, raise_err
     ex = rep.get("export") or {}
     brief = BriefResult(list(result.limits), dict(result.metrics),
                         {"n": rep["n"], "dt": rep["dt"], "model": rep.get("model"),
-                         "samples": ex.get("samples", rep["n"]), "cycle": ex.get("cycle", rep["dt"])})
+                         "samples": ex.get("samples", rep["n"]), "cycle": ex.get("cycle", rep["dt"]),
+                         **({"robust": _robust_brief(rep["robust"])} if "robust" in rep else {})})
     warns = [f"{path}: {w}" for w in rep.get("hard", {}).get("warnings", [])]
     return Outcome(str(path), int(status), msgs, (BriefCompiled(compiled.name), brief, time.perf_counter() - t0),
                    warns)

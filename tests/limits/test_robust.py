@@ -383,6 +383,12 @@ def test_report_json_has_the_robust_block(tmp_path):
     assert code == 0, err
     rep = json.loads((tmp_path / "out" / "rb" / "report.json").read_text())
     rb = rep["robust"]
+    # the summary says what err is and what the bound gives (one line, wrapped by the console)
+    said = " ".join(out.split())
+    assert "rb: robust over length (5 scenarios, objective mean); err is the nominal model's" in said, out
+    rng = rb["worst_residual_range"]
+    assert (f"residual <= 5 mm over the range: worst {1e3 * rng['residual']:.3g} mm at length = "
+            f"{rng['params']['length']:.4g} ({rng['points']} models checked") in said, out
     assert rb["objective"] == "mean" and rb["scenario_count"] == 5 and rb["residual_limit"] == 0.005
     assert {"rms_error", "max_error", "residual", "residual_bound", "dwell_excursion"} <= set(rb["nominal"])
     for sc in rb["scenarios"]:
