@@ -1,6 +1,6 @@
 # The paper's case (paper-crane.yaml) made robust to the rope length (issue 15): one input for
-# rope lengths 0.8-1.2 of nominal, every scenario's residual sway after the end bounded by
-# 5 mm (on the linear model, for every length of the range: verified on a dense grid, see README).
+# rope lengths 0.8-1.2 of nominal, the residual sway after the end bounded by 5 mm for every
+# length of the range (on the linear model; verified on a dense grid, see README).
 # The limits are enforced (a robust program always enforces the limits it is given).
 name: paper-crane-robust
 model:

@@ -295,7 +295,8 @@ class RobustSpec(Strict):
     scenarios: int = Field(5, ge=1, le=101, description="models spread evenly over each range (a grid for "
                                                          "several parameters); 1: the middle of the range")
     objective: Literal["mean", "worst"] = Field("mean", description="mean or worst of the scenarios' tracking costs")
-    residual: PosNum | None = Field(None, description="bound on every scenario's residual motion after the end: "
+    residual: PosNum | None = Field(None, description="bound on the residual motion after the end of every model "
+                                                      "of the ranges (the scenarios and between them): "
                                                       "the distance of the tracked outputs from the final waypoint "
                                                       "(output units, m)")
     hold: NonNeg | None = Field(None, description="bound on each input's excursion from its rest position "

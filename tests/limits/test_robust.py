@@ -105,6 +105,14 @@ def test_relative_and_absolute_ranges_and_grid():
     assert {md.params["length"] for md in rb.models} == set(lengths)
     _, _, _, rb = _spec()
     assert len(rb.values) == 5 and len(rb.check_values) == 4  # residual: also the 4 midpoints
+    # the dense grid where the bound is verified: 12 per interval, over the whole range
+    assert rb.dense_shape == (49,) and len(rb.dense_models) == 49
+    assert np.allclose([v["length"] for v in rb.dense_values], np.linspace(0.8, 1.2, 49) * 1.316)
+    _, _, _, rb = _spec(ROBUST + "  scenarios: 1\n")  # one scenario: the bound is still the range's
+    assert rb.dense_shape == (13,) and rb.dense_values[0]["length"] == pytest.approx(0.8 * 1.316)
+    _, _, _, rb = _spec("robust:\n  params: {length: ['-20%', '+20%'], mass: [0.3, 0.5]}\n  scenarios: 5\n"
+                        "  residual: 0.005\n")
+    assert rb.dense_shape == (41, 41)  # 12 per interval would be 49 x 49 > 2000: 10
 
 
 def test_linear_model_params_are_re_evaluated():
