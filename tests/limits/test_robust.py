@@ -278,6 +278,11 @@ def test_worst_active_set_equals_the_full_epigraph():
     assert [sc["params"] for sc in ex.scenarios] == labels
     for a, b in zip(ex.scenarios, full.scenarios):
         assert a["tracking_cost"] == pytest.approx(b["tracking_cost"], rel=1e-5)
+    # without a residual bound the passive scenarios end at rest (rows of their end map)
+    ex0 = solve_robust(prob, models, lset, objective="worst", values=labels)
+    full0 = _solve_once(prob, models, lset, objective="worst", values=labels)
+    assert ex0.objective == pytest.approx(full0.objective, rel=1e-6)
+    assert max(sc["residual"] for sc in ex0.scenarios) <= 1e-6
     # a shorter range whose worst is a corner: one solve, the corners only
     two = solve_robust(prob, models[:2], lset, objective="worst", residual=0.005, values=labels[:2])
     assert two.info["worst_rounds"] == 0 and two.info["scenario_count"] == 2
