@@ -11,6 +11,7 @@ discretisation error); ODE integration of the written setpoints on perturbed mod
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -22,12 +23,12 @@ from support.systems import random_stable_system
 from gltrack.compile.compiler import compile_problem
 from gltrack.core.hermite import SetpointPath
 from gltrack.core.model import LinearModel, crane2d
-from gltrack.errors import IllPosedError, SpecError
+from gltrack.errors import IllPosedError, LimitUnattainable, SpecError
 from gltrack.gls.driver import solve_accepted
 from gltrack.gls.problem import TrackingProblem
 from gltrack.limits.checks import LimitSet, limit_set
 from gltrack.limits.hard import build_qp, solve_hard
-from gltrack.limits.robust import free_residual, residual_bound, residual_groups, solve_robust
+from gltrack.limits.robust import _solve_once, free_residual, residual_bound, residual_groups, solve_robust
 from gltrack.spec.build import compile_spec, load_spec, parse_spec, robust_setup
 from gltrack.verify.simulate import simulate_linear
 
@@ -65,11 +66,33 @@ def test_robust_block_errors_are_located(tmp_path, block, where, words):
     assert msg.startswith(f"{path}:") and msg.split(":")[1].isdigit(), msg  # file:line: key: message
 
 
-def test_robust_needs_fixed_weights(tmp_path):
-    path = tmp_path / "auto.yaml"
-    path.write_text(f"name: auto\n{PAPER_MODEL}{PAPER_REF}weights: auto\n{LIMITS}{ROBUST}")
-    with pytest.raises(SpecError, match="robust.*fixed weights"):
-        load_spec(path)
+@pytest.mark.slow
+def test_auto_weights_are_the_nominal_search(tmp_path):
+    """``weights: auto`` with ``robust:``: the weights are those the nominal program's search
+    picks (the spec without ``robust:``, compiled on its own), the robust program is solved
+    with them, and the limits hold on the written setpoints (checked here from the arrays)."""
+    text = f"{PAPER_MODEL}{PAPER_REF.replace('dt: 0.01', 'dt: 0.02')}weights: auto\n{LIMITS}"
+    (tmp_path / "rb.yaml").write_text(f"name: rb\n{text}{ROBUST}")
+    (tmp_path / "nom.yaml").write_text(f"name: nom\n{text}")
+    res = compile_problem(load_spec(tmp_path / "rb.yaml"))
+    nom = compile_problem(load_spec(tmp_path / "nom.yaml"))
+    w, wn = res.report["weights"], nom.report["weights"]
+    assert w["mode"] == "auto" and "nominal program" in w["for"]
+    assert (w["tau"], w["mu1"], w["mu2"]) == (wn["tau"], wn["mu1"], wn["mu2"])
+    assert w["mu1"] == pytest.approx(w["tau"]) and w["mu2"] == pytest.approx(w["tau"] ** 2)
+    # the robust program was solved with them: its nominal-model figures are not the nominal program's
+    rb = res.report["robust"]
+    assert rb["nominal"]["rms_error"] > 5 * nom.report["metrics"]["rms_error"]
+    assert rb["worst_residual_range"]["bound"] <= 0.005 * (1 + 1e-4)
+    du = res.solution.du
+    assert res.ok and np.abs(du[1]).max() <= 1.0 * (1 + 1e-9) and np.abs(du[2]).max() <= 8.0 * (1 + 1e-9)
+    c = load_spec(tmp_path / "rb.yaml")
+    r = c.robust
+    direct = solve_robust(replace(c.problem, mus=(w["mu1"], w["mu2"])), r.models,
+                          limit_set(c.spec.limits, c.problem.model.inputs), residual=r.residual, values=r.values,
+                          check_models=r.check_models, check_values=r.check_values, dense_models=r.dense_models,
+                          dense_values=r.dense_values, dense_shape=r.dense_shape, model_at=r.model_at)
+    assert np.abs(direct.solution.du[0] - du[0]).max() <= 1e-9
 
 
 def test_relative_and_absolute_ranges_and_grid():
@@ -82,6 +105,14 @@ def test_relative_and_absolute_ranges_and_grid():
     assert {md.params["length"] for md in rb.models} == set(lengths)
     _, _, _, rb = _spec()
     assert len(rb.values) == 5 and len(rb.check_values) == 4  # residual: also the 4 midpoints
+    # the dense grid where the bound is verified: 12 per interval, over the whole range
+    assert rb.dense_shape == (49,) and len(rb.dense_models) == 49
+    assert np.allclose([v["length"] for v in rb.dense_values], np.linspace(0.8, 1.2, 49) * 1.316)
+    _, _, _, rb = _spec(ROBUST + "  scenarios: 1\n")  # one scenario: the bound is still the range's
+    assert rb.dense_shape == (13,) and rb.dense_values[0]["length"] == pytest.approx(0.8 * 1.316)
+    _, _, _, rb = _spec("robust:\n  params: {length: ['-20%', '+20%'], mass: [0.3, 0.5]}\n  scenarios: 5\n"
+                        "  residual: 0.005\n")
+    assert rb.dense_shape == (41, 41)  # 12 per interval would be 49 x 49 > 2000: 10
 
 
 def test_linear_model_params_are_re_evaluated():
@@ -216,6 +247,7 @@ def test_worst_objective_against_the_cvxpy_model():
     worst = solve_robust(prob, rb.models, lset, objective="worst", residual=rb.residual, values=rb.values)
     mean = solve_robust(prob, rb.models, lset, objective="mean", residual=rb.residual, values=rb.values)
     value, _ = _cvxpy_robust(prob, rb.models, lset, rb.residual, objective="worst")
+    assert worst.info["scenario_count"] == 3 and len(worst.scenarios) == 3  # whatever the active set
     # CVXPY's epigraph solve stops short (Clarabel through CVXPY reaches only 6 % above): its
     # point is feasible for the same problem, so it bounds the optimum from above
     assert worst.objective <= value * (1 + 1e-6)
@@ -226,6 +258,34 @@ def test_worst_objective_against_the_cvxpy_model():
     # each program is optimal for its own objective
     assert worst.info["worst_tracking_cost"] <= mean.info["worst_tracking_cost"] * (1 + 1e-6)
     assert mean.info["mean_tracking_cost"] <= worst.info["mean_tracking_cost"] * (1 + 1e-6)
+
+
+def test_worst_active_set_equals_the_full_epigraph():
+    """``objective: worst`` solves the epigraph on an active set of scenarios (first the grid's
+    corners) and adds those above the worst: the result is the full epigraph program's (every
+    scenario's J_s <= t).  The scenarios are labelled so that the worst one (the shortest rope)
+    is not a corner: the exchange has to add it."""
+    spec, lines, prob, rb = _spec(dt=0.05)
+    lset = limit_set(spec.limits, prob.model.inputs)
+    L0 = prob.model.params["length"]
+    models = [crane2d(L0 * f, 0.419) for f in (1.0, 1.2, 0.8)]
+    labels = [{"k": 0.0}, {"k": 2.0}, {"k": 1.0}]
+    ex = solve_robust(prob, models, lset, objective="worst", residual=0.005, values=labels)
+    full = _solve_once(prob, models, lset, objective="worst", residual=0.005, values=labels)
+    assert ex.info["worst_rounds"] >= 1 and ex.info["active_scenarios"] == 3 and ex.info["scenario_count"] == 3
+    assert ex.objective == pytest.approx(full.objective, rel=1e-6)
+    assert ex.info["worst_tracking_cost"] == pytest.approx(full.info["worst_tracking_cost"], rel=1e-6)
+    assert [sc["params"] for sc in ex.scenarios] == labels
+    for a, b in zip(ex.scenarios, full.scenarios):
+        assert a["tracking_cost"] == pytest.approx(b["tracking_cost"], rel=1e-5)
+    # without a residual bound the passive scenarios end at rest (rows of their end map)
+    ex0 = solve_robust(prob, models, lset, objective="worst", values=labels)
+    full0 = _solve_once(prob, models, lset, objective="worst", values=labels)
+    assert ex0.objective == pytest.approx(full0.objective, rel=1e-6)
+    assert max(sc["residual"] for sc in ex0.scenarios) <= 1e-6
+    # a shorter range whose worst is a corner: one solve, the corners only
+    two = solve_robust(prob, models[:2], lset, objective="worst", residual=0.005, values=labels[:2])
+    assert two.info["worst_rounds"] == 0 and two.info["scenario_count"] == 2
 
 
 # --------------------------------------------------------------------------- hold and the paper target
@@ -241,6 +301,53 @@ def _simulate(prob, sol, length):
     xf[[0, 2]] = ref.xi[-1]
     rms = float(np.sqrt(np.mean(np.sum((sim.y - ref.xi) ** 2, axis=1))))
     return rms, free_residual(md, sim.x[-1] - xf)
+
+
+def _sway_amplitude(prob, sol, length):
+    """The crane's sway amplitude after the end, ``hypot`` of both axes' ``hypot(e, e'/w)``,
+    from an ODE integration of the written setpoints (not the modal code)."""
+    ref = prob.reference
+    md = crane2d(length, 0.419)
+    x0 = np.zeros(4)
+    x0[[0, 2]] = ref.xi[0]
+    sim = simulate_linear(md, SetpointPath(ref.dt, sol.du[0], sol.du[1], sol.du[2]), x0, sol.t)
+    e = sim.x[-1].copy()
+    e[[0, 2]] -= ref.xi[-1]
+    w = np.sqrt(9.81 / length)
+    return float(np.hypot(np.hypot(e[0], e[1] / w), np.hypot(e[2], e[3] / w)))
+
+
+@pytest.mark.slow
+def test_residual_bound_holds_between_the_constraint_points():
+    """The exchange rounds: with them the sway amplitude of the written setpoints (ODE) stays
+    within the bound on 39 lengths off every grid (no scenario, midpoint or dense point);
+    without them (the bound at the scenarios and midpoints only) it does not: on this case it
+    rises to about 5.16 mm between 1.0 and 1.05 of nominal."""
+    spec, lines, prob, rb = _spec(dt=0.01)
+    lset = limit_set(spec.limits, prob.model.inputs)
+    kw = dict(residual=rb.residual, values=rb.values, check_models=rb.check_models, check_values=rb.check_values)
+    res = solve_robust(prob, rb.models, lset, dense_models=rb.dense_models, dense_values=rb.dense_values,
+                       dense_shape=rb.dense_shape, model_at=rb.model_at, **kw)
+    old = solve_robust(prob, rb.models, lset, **kw)
+    L0 = prob.model.params["length"]
+    offs = np.linspace(0.8, 1.2, 41)[1:-1] + 0.2 / 480  # between the dense points
+    assert np.abs(offs[:, None] - np.linspace(0.8, 1.2, 49)[None, :]).min() > 1e-4
+    after = [_sway_amplitude(prob, res.solution, L0 * f) for f in offs]
+    before = [_sway_amplitude(prob, old.solution, L0 * f) for f in offs]
+    assert max(after) <= 0.005 * (1 + 1e-4), max(after)
+    assert max(before) > 0.005 * 1.02, max(before)
+    rng = res.info["worst_residual_range"]
+    assert rng["exchange_rounds"] >= 1 and rng["bound"] <= 0.005 * (1 + 1e-4)
+    assert max(after) <= rng["bound"] * (1 + 1e-4)  # the refined peaks are the largest
+
+
+def test_exchange_refuses_a_bound_it_cannot_keep():
+    """Rounds capped at zero: the broken bound between the scenarios is refused with the figure."""
+    spec, lines, prob, rb = _spec(dt=0.02)
+    with pytest.raises(LimitUnattainable, match=r"cannot be kept over the whole parameter range.*length = "):
+        solve_robust(prob, rb.models, limit_set(spec.limits, prob.model.inputs), residual=rb.residual,
+                     values=rb.values, check_models=[], dense_models=rb.dense_models, dense_values=rb.dense_values,
+                     dense_shape=rb.dense_shape, max_rounds=0)
 
 
 def test_hold_bounds_the_input_during_the_dwells():
@@ -273,7 +380,7 @@ def test_paper_crane_target_of_issue_15(tmp_path):
     worst = max(r for _, r in figs)
     rms = figs[6][0]
     assert worst <= 0.005 * (1 + 1e-4), worst
-    assert worst <= 4.93e-3  # ZVD's 4.86 mm to 1.5 %
+    assert worst <= 4.86e-3  # ZVD's 4.86 mm (gltrack verify --sweep's zvd_linear_residual_dev: 4.856 mm)
     assert rms <= 0.026, rms
     rep = res.report["robust"]
     assert rep["worst_residual"] <= 0.005 * (1 + 1e-4)
@@ -289,11 +396,23 @@ def test_report_json_has_the_robust_block(tmp_path):
     assert code == 0, err
     rep = json.loads((tmp_path / "out" / "rb" / "report.json").read_text())
     rb = rep["robust"]
+    # the summary says what err is and what the bound gives (one line, wrapped by the console)
+    said = " ".join(out.split())
+    assert "rb: robust over length (5 scenarios, objective mean); err is the nominal model's" in said, out
+    rng = rb["worst_residual_range"]
+    assert (f"residual <= 5 mm over the range: worst {1e3 * rng['residual']:.3g} mm at length = "
+            f"{rng['params']['length']:.4g} ({rng['points']} models checked") in said, out
     assert rb["objective"] == "mean" and rb["scenario_count"] == 5 and rb["residual_limit"] == 0.005
     assert {"rms_error", "max_error", "residual", "residual_bound", "dwell_excursion"} <= set(rb["nominal"])
     for sc in rb["scenarios"]:
         assert {"params", "rms_error", "max_error", "residual", "tracking_cost"} <= set(sc)
         assert sc["residual"] <= 0.005 * (1 + 1e-5)
-    assert len(rb["residual_checks"]) == 4
-    assert rb["worst_residual"] == max(s["residual"] for s in rb["scenarios"] + rb["residual_checks"])
+    rng = rb["worst_residual_range"]
+    assert rng["points"] == 49 + rng["refined"] and rng["grid"] == [49] and 0 <= rng["exchange_rounds"] <= 4
+    # the midpoints, then the points each exchange round added
+    assert len(rb["residual_checks"]) == 4 + len(rng["added"])
+    assert [c["params"] for c in rb["residual_checks"][4:]] == rng["added"]
+    assert rng["bound"] <= 0.005 * (1 + 1e-4) and rng["residual"] <= rng["bound"] * (1 + 1e-9)
+    assert rb["worst_residual"] == pytest.approx(
+        max([rng["residual"]] + [s["residual"] for s in rb["scenarios"] + rb["residual_checks"]]), rel=1e-9)
     assert rep["ok"] is True
