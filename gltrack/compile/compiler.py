@@ -8,7 +8,6 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from ..constants import BLAS_THREADS, ERROR_ESTIMATE_MAX_N
 from ..export.pipeline import prepare_export
@@ -64,6 +63,8 @@ def compile_problem(compiled: CompiledSpec, progress: Callable[[str], None] | No
     where the caller set them for the process (:func:`gltrack.cli.entry.main`)."""
     if blas_threads is None:  # set for the whole process before BLAS was loaded (the CLI)
         return _compile(compiled, progress or _quiet)
+    from threadpoolctl import threadpool_limits  # noqa: PLC0415 - not loaded where the CLI set the threads
+
     with threadpool_limits(limits=blas_threads, user_api="blas"):
         return _compile(compiled, progress or _quiet)
 

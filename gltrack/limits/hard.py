@@ -73,7 +73,7 @@ from ..gls.discretise import rest_conditions
 from ..gls.problem import Solution, TrackingProblem
 from .checks import LimitSet
 
-__all__ = ["solve_hard", "HardResult", "build_qp", "QP", "MARGIN", "SplineGrid", "interval_cost_gram",
+__all__ = ["solve_hard", "HardResult", "kkt_condition_estimate", "build_qp", "QP", "MARGIN", "SplineGrid", "interval_cost_gram",
            "natural_sizes", "spline_solution", "spline_transition"]
 
 #: limits are reduced by this relative margin in the interior-point solve
@@ -781,3 +781,27 @@ def _active_cones(qp: QP, v: np.ndarray, t: np.ndarray) -> list[dict]:
     return [{"quantity": qn, "axis": "norm", "side": "upper", "samples": len(ks),
              "intervals": [[float(t[a]), float(t[b])] for a, b in _runs(np.array(ks))]}
             for qn, ks in groups.items()]
+
+
+def kkt_condition_estimate(problem: TrackingProblem, lset) -> float:
+    """1-norm condition estimate (Hager–Higham, ``onenormest`` of the system and of its
+    inverse) of the hard-limit QP's equality-constrained KKT system ``[P Aeqᵀ; Aeq -δI]``
+    (the dynamics and the rest conditions; ``δ`` a 1e-14 relative regularisation, so a
+    rank-deficient equality set gives a large figure instead of a failed factorisation).
+    The active limit rows are left out: between samples they are dependent by construction.
+    NaN when it cannot be estimated."""
+    qp = build_qp(problem, lset)
+    A = qp.Aeq.tocsr()
+    scale = max(float(abs(qp.P).max()), float(abs(A).max()), 1e-300)
+    K = sp.bmat([[qp.P, A.T], [A, -1e-14 * scale * sp.identity(A.shape[0])]], format="csc")
+    state = np.random.get_state()  # onenormest draws random start vectors: keep reports reproducible
+    try:
+        np.random.seed(12345)
+        lu = spla.splu(K)
+        n = K.shape[0]
+        inv = spla.LinearOperator((n, n), matvec=lu.solve, rmatvec=lambda b: lu.solve(b, trans="T"), dtype=float)
+        return float(spla.onenormest(K) * spla.onenormest(inv))
+    except (RuntimeError, ValueError):  # not factorable: no estimate
+        return float("nan")
+    finally:
+        np.random.set_state(state)

@@ -6,17 +6,11 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
-import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
-
 from ..constants import ERROR_ESTIMATE_MAX_N
 from ..gls.driver import check_controllable, solve_accepted
 from ..gls.problem import Solution, TrackingProblem
 from .auto import AutoResult, auto_weights
 from .checks import LimitCheck, limit_checks, limit_set
-from .hard import build_qp, solve_hard
-from .robust import solve_robust
 
 if TYPE_CHECKING:
     from ..spec.build import CompiledSpec
@@ -25,27 +19,10 @@ __all__ = ["solve_for_limits", "kkt_condition_estimate", "auto_search"]
 
 
 def kkt_condition_estimate(problem: TrackingProblem, lset) -> float:
-    """1-norm condition estimate (Hager–Higham, ``onenormest`` of the system and of its
-    inverse) of the hard-limit QP's equality-constrained KKT system ``[P Aeqᵀ; Aeq -δI]``
-    (the dynamics and the rest conditions; ``δ`` a 1e-14 relative regularisation, so a
-    rank-deficient equality set gives a large figure instead of a failed factorisation).
-    The active limit rows are left out: between samples they are dependent by construction.
-    NaN when it cannot be estimated."""
-    qp = build_qp(problem, lset)
-    A = qp.Aeq.tocsr()
-    scale = max(float(abs(qp.P).max()), float(abs(A).max()), 1e-300)
-    K = sp.bmat([[qp.P, A.T], [A, -1e-14 * scale * sp.identity(A.shape[0])]], format="csc")
-    state = np.random.get_state()  # onenormest draws random start vectors: keep reports reproducible
-    try:
-        np.random.seed(12345)
-        lu = spla.splu(K)
-        n = K.shape[0]
-        inv = spla.LinearOperator((n, n), matvec=lu.solve, rmatvec=lambda b: lu.solve(b, trans="T"), dtype=float)
-        return float(spla.onenormest(K) * spla.onenormest(inv))
-    except (RuntimeError, ValueError):  # not factorable: no estimate
-        return float("nan")
-    finally:
-        np.random.set_state(state)
+    """:func:`gltrack.limits.hard.kkt_condition_estimate` (loaded with the hard-limit QP)."""
+    from .hard import kkt_condition_estimate as estimate  # noqa: PLC0415 - scipy.sparse, clarabel: QP programs only
+
+    return estimate(problem, lset)
 
 
 def auto_search(compiled: CompiledSpec, problem: TrackingProblem, lset) -> AutoResult:
@@ -90,6 +67,8 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
             problem = auto.problem
             extra["weights"] = {**auto.report(), "for": "the nominal program (weights: auto's search; a robust "
                                 "program enforces its limits as hard limits)"}
+        from .robust import solve_robust  # noqa: PLC0415 - scipy.sparse, clarabel: robust programs only
+
         res = solve_robust(problem, robust.models, lset, objective=robust.objective, residual=robust.residual,
                            hold=robust.hold, values=robust.values, check_models=robust.check_models,
                            check_values=robust.check_values, dense_models=robust.dense_models,
@@ -108,6 +87,8 @@ def solve_for_limits(compiled: CompiledSpec) -> tuple[TrackingProblem, Solution,
         problem, sol, checks = res.problem, res.solution, res.checks
         extra["weights"] = res.report()
     elif lset.enforce == "hard":
+        from .hard import solve_hard  # noqa: PLC0415 - scipy.sparse, clarabel: hard limits only
+
         hard = solve_hard(problem, lset)
         sol = hard.solution
         checks = limit_checks(sol.t, sol.du, lset)
