@@ -105,6 +105,9 @@ SIMULATORS = ("linear", "spherical", "mujoco")
 #: ``robust.residual`` is verified on a dense grid over the parameter ranges: each interval
 #: between neighbouring scenarios cut in this many ...
 ROBUST_DENSE_PER_INTERVAL = 12
+#: the residual bound is imposed from the start at the scenario grid refined this many times
+#: (its new points: quarters between neighbours); the exchange adds what the dense grid finds
+ROBUST_CHECK_REFINE = 4
 #: ... fewer for several parameters, the grid product at most this many points
 ROBUST_DENSE_MAX = 2000
 #: exchange rounds (dense-grid violators added as constraints, solved again) before a robust

@@ -802,7 +802,8 @@ def _solve_once(problem: TrackingProblem, models: list, lset: LimitSet, *, objec
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     settings.max_iter = max_iter
-    tol = 1e-10 if objective == "mean" else 1e-8
+    # 1e-8: on the example the figures agree with 1e-10's to 8 digits in 2-4 fewer iterations a solve
+    tol = 1e-8
     settings.tol_gap_abs = tol
     settings.tol_gap_rel = tol
     settings.tol_feas = tol

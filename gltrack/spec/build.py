@@ -28,6 +28,7 @@ from ..constants import (
     MAX_GRID_REFINEMENT,
     MAX_STREAM_SAMPLES,
     MEMORY_BUDGET_ENV,
+    ROBUST_CHECK_REFINE,
     ROBUST_DENSE_MAX,
     ROBUST_DENSE_PER_INTERVAL,
     SOLVERS,
@@ -180,17 +181,21 @@ def robust_setup(spec: Spec, lines: dict | None = None, source: str = "<spec>") 
     models = [_scenario_model(spec, lines, source, names, val) for val in values]
     check_values: list[dict[str, float]] = []
     if rb.residual is not None and rb.scenarios > 1:
-        # the residual between the scenarios: the refined grid's new points (its midpoints)
-        fine = [np.linspace(a[0], a[-1], 2 * len(a) - 1) for a in axes]
-        if np.prod([len(f) for f in fine]) <= 4 * len(points) + 50:
+        # the residual between the scenarios, from the start: the new points of the grid refined
+        # ROBUST_CHECK_REFINE times (quarters; halves where that is too many), so that the
+        # exchange over the whole range (solve_robust) needs fewer rounds (each is a solve)
+        # (worst: halves, its active-set solves take 40-50 iterations, and more cones cost more
+        # there than the round they save: 9.5 s against 7.9 s on the example; mean: 4.1 s against 4.9 s)
+        for f in ((ROBUST_CHECK_REFINE, 2) if rb.objective == "mean" else (2,)):
+            fine = [np.linspace(a[0], a[-1], f * (len(a) - 1) + 1) for a in axes]
+            if np.prod([len(x) for x in fine]) > 4 * len(points) + 50:
+                continue
+            idx = np.meshgrid(*[np.arange(len(x)) for x in fine], indexing="ij")
+            new = ~np.all([i % f == 0 for i in idx], axis=0)  # not a scenario
             fg = np.meshgrid(*fine, indexing="ij")
-            odd = np.zeros(fg[0].shape, bool)
-            for d in range(len(axes)):
-                sl = [slice(None)] * len(axes)
-                sl[d] = slice(1, None, 2)
-                odd[tuple(sl)] = True
-            fpts = np.column_stack([g[odd].ravel() for g in fg])
+            fpts = np.column_stack([g[new].ravel() for g in fg])
             check_values = [dict(zip(names, map(float, pt))) for pt in fpts]
+            break
     check_models = [_scenario_model(spec, lines, source, names, val) for val in check_values]
     dense_values: list[dict[str, float]] = []
     dense_shape: tuple[int, ...] = ()

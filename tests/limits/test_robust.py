@@ -104,7 +104,11 @@ def test_relative_and_absolute_ranges_and_grid():
     assert sorted({v["mass"] for v in rb.values}) == [0.3, 0.4, 0.5]
     assert {md.params["length"] for md in rb.models} == set(lengths)
     _, _, _, rb = _spec()
-    assert len(rb.values) == 5 and len(rb.check_values) == 4  # residual: also the 4 midpoints
+    # residual: also the 12 quarter points between the scenarios (none of them a scenario)
+    assert len(rb.values) == 5 and len(rb.check_values) == 12
+    scen = np.array([v["length"] for v in rb.values])
+    quarters = np.linspace(scen[0], scen[-1], 17)
+    assert np.allclose(sorted(v["length"] for v in rb.check_values), np.delete(quarters, np.arange(0, 17, 4)))
     # the dense grid where the bound is verified: 12 per interval, over the whole range
     assert rb.dense_shape == (49,) and len(rb.dense_models) == 49
     assert np.allclose([v["length"] for v in rb.dense_values], np.linspace(0.8, 1.2, 49) * 1.316)
@@ -320,22 +324,27 @@ def _sway_amplitude(prob, sol, length):
 @pytest.mark.slow
 def test_residual_bound_holds_between_the_constraint_points():
     """The exchange rounds: with them the sway amplitude of the written setpoints (ODE) stays
-    within the bound on 39 lengths off every grid (no scenario, midpoint or dense point);
-    without them (the bound at the scenarios and midpoints only) it does not: on this case it
-    rises to about 5.16 mm between 1.0 and 1.05 of nominal."""
+    within the bound on 39 lengths off every grid (no scenario, quarter or dense point);
+    without them (the bound at the scenarios and the quarter points between them only) it does
+    not, and with the midpoints only it rises to about 5.16 mm between 1.0 and 1.05 of nominal."""
     spec, lines, prob, rb = _spec(dt=0.01)
     lset = limit_set(spec.limits, prob.model.inputs)
     kw = dict(residual=rb.residual, values=rb.values, check_models=rb.check_models, check_values=rb.check_values)
     res = solve_robust(prob, rb.models, lset, dense_models=rb.dense_models, dense_values=rb.dense_values,
                        dense_shape=rb.dense_shape, model_at=rb.model_at, **kw)
-    old = solve_robust(prob, rb.models, lset, **kw)
+    old = solve_robust(prob, rb.models, lset, **kw)  # the quarter points, no exchange
+    mid = [i for i in range(len(rb.check_values)) if i % 3 == 1]  # the midpoints of the quarters
+    kw_mid = dict(kw, check_models=[rb.check_models[i] for i in mid], check_values=[rb.check_values[i] for i in mid])
+    old_mid = solve_robust(prob, rb.models, lset, **kw_mid)
     L0 = prob.model.params["length"]
     offs = np.linspace(0.8, 1.2, 41)[1:-1] + 0.2 / 480  # between the dense points
     assert np.abs(offs[:, None] - np.linspace(0.8, 1.2, 49)[None, :]).min() > 1e-4
     after = [_sway_amplitude(prob, res.solution, L0 * f) for f in offs]
     before = [_sway_amplitude(prob, old.solution, L0 * f) for f in offs]
+    before_mid = [_sway_amplitude(prob, old_mid.solution, L0 * f) for f in offs]
     assert max(after) <= 0.005 * (1 + 1e-4), max(after)
-    assert max(before) > 0.005 * 1.02, max(before)
+    assert max(before) > 0.005 * (1 + 1e-3), max(before)  # the quarter points alone are not enough
+    assert max(before_mid) > 0.005 * 1.02, max(before_mid)  # nor, by more, the midpoints alone
     rng = res.info["worst_residual_range"]
     assert rng["exchange_rounds"] >= 1 and rng["bound"] <= 0.005 * (1 + 1e-4)
     assert max(after) <= rng["bound"] * (1 + 1e-4)  # the refined peaks are the largest
@@ -410,8 +419,8 @@ def test_report_json_has_the_robust_block(tmp_path):
     rng = rb["worst_residual_range"]
     assert rng["points"] == 49 + rng["refined"] and rng["grid"] == [49] and 0 <= rng["exchange_rounds"] <= 4
     # the midpoints, then the points each exchange round added
-    assert len(rb["residual_checks"]) == 4 + len(rng["added"])
-    assert [c["params"] for c in rb["residual_checks"][4:]] == rng["added"]
+    assert len(rb["residual_checks"]) == 12 + len(rng["added"])
+    assert [c["params"] for c in rb["residual_checks"][12:]] == rng["added"]
     assert rng["bound"] <= 0.005 * (1 + 1e-4) and rng["residual"] <= rng["bound"] * (1 + 1e-9)
     assert rb["worst_residual"] == pytest.approx(
         max([rng["residual"]] + [s["residual"] for s in rb["scenarios"] + rb["residual_checks"]]), rel=1e-9)
