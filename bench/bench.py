@@ -269,10 +269,10 @@ def compile_time():
             "median_s": times[1], "all_s": times}
 
 
-def _timed(cmd, env=None) -> tuple[float, float, int]:
+def _timed(cmd, env=None, cwd=ROOT) -> tuple[float, float, int]:
     """Wall time, peak RSS (MB, ``ru_maxrss`` of the child from ``wait4``) and exit status."""
     t0 = time.perf_counter()
-    p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT)
+    p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=cwd)
     _, status, ru = os.wait4(p.pid, 0)
     wall = time.perf_counter() - t0
     p.stderr.close()

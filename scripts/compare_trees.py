@@ -12,20 +12,11 @@ checkout, e.g. ``git worktree add /tmp/before <commit>``.  ``--quick`` skips n =
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def timed(cmd: list[str], env: dict, cwd: str) -> tuple[float, float, int]:
-    t0 = time.perf_counter()
-    p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=cwd)
-    _, status, ru = os.wait4(p.pid, 0)
-    return time.perf_counter() - t0, ru.ru_maxrss / 1024, os.waitstatus_to_exitcode(status)
 
 
 def main(argv: list[str]) -> int:
@@ -36,7 +27,9 @@ def main(argv: list[str]) -> int:
         return 2
     trees = {"before": str(Path(args[0]).resolve()), "after": str(Path(args[1] if len(args) > 1 else ROOT).resolve())}
     sys.path.insert(0, str(ROOT / "bench"))
-    from long_spec import spec  # noqa: PLC0415 - the bench's own spec writer
+    from long_spec import spec  # noqa: PLC0415
+
+    from bench import _timed as timed  # noqa: PLC0415 - the bench's own child timer and spec writer
 
     env0 = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "PYTHONPATH")}
     cases = [(1, 7), (100, 3)] + ([] if quick else [(2490, 1)])

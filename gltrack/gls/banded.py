@@ -42,6 +42,7 @@ from __future__ import annotations
 import os
 import threading
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg import lapack
@@ -446,15 +447,26 @@ def _chunk_lu(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, last: 
     return lu, ipiv, m, ncol, c, float(np.abs(lu[kd, :c]).min())
 
 
-def _forward(lu: np.ndarray, kl: int, kd: int, ipiv: np.ndarray, m: int, rhs: np.ndarray) -> np.ndarray:
-    """``L^-1 P rhs`` with the chunk's lower factor (``dgbtrs`` with ``U = I``)."""
+def _forward(lower: np.ndarray, kl: int, ipiv: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``L^-1 P rhs`` with a chunk's lower factor: its multipliers ``lower`` (``kl x m``, the rows
+    below the diagonal of dgbtrf's band) and pivots (``dgbtrs`` with ``U = I``)."""
+    m = lower.shape[1]
     L = _workspace("L%d" % kl, 2 * kl + 1, m)
     if L[kl, 0] != 1.0 or L[kl, m - 1] != 1.0:  # (a fresh work array: U = I)
         L[:kl] = 0.0
         L[kl] = 1.0
-    L[kl + 1:] = lu[kd + 1:kd + 1 + kl, :m]
+    L[kl + 1:] = lower
     y, _ = lapack.dgbtrs(L, kl, 0, rhs[:, None], ipiv[:m], overwrite_b=1)
     return y[:, 0]
+
+
+def _check_pivot(min_piv: float) -> None:
+    """Refuse a factorisation whose smallest relative pivot says the system is singular."""
+    if min_piv < PIVOT_TOL:
+        raise IllPosedError(
+            "the discretised tracking problem is singular (pivot %.1e): the tracked "
+            "outputs cannot be moved by the inputs, or the weights leave the input "
+            "undetermined" % min_piv)
 
 
 def _leftover(lu: np.ndarray, kd: int, c: int, m: int, ncol: int, bw: int) -> tuple[np.ndarray, np.ndarray]:
@@ -501,7 +513,7 @@ def _factor_chunk(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, pe
     rhs = f[a:a + m].copy()
     if pend is not None and pend.shape[0]:
         rhs[:pend.shape[0]] = pend_rhs
-    y = _forward(lu, kl, kd, ipiv, m, rhs)
+    y = _forward(lu[kd + 1:kd + 1 + kl, :m], kl, ipiv, rhs)
     if last:
         return lu, None, y, None, None, min_piv
     P2, QT = _leftover(lu, kd, c, m, ncol, sysm.bw)
@@ -619,11 +631,7 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndar
         lu, coup, yv, pend, pend_rhs, mp = _factor_chunk(sysm, a, b, kl, ku, pend, pend_rhs,
                                                          last, slot, f)
         min_piv = min(min_piv, mp)
-        if min_piv < PIVOT_TOL:
-            raise IllPosedError(
-                "the discretised tracking problem is singular (pivot %.1e): the tracked "
-                "outputs cannot be moved by the inputs, or the weights leave the input "
-                "undetermined" % min_piv)
+        _check_pivot(min_piv)
         c = b - a
         if last:
             y[a:] = _usolve(lu, kl + ku, N - a, yv)
@@ -677,6 +685,22 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndar
     return y, min_piv, recomputed
 
 
+class _Chunk(NamedTuple):
+    """One chunk of a kept factorisation (:class:`Factors`)."""
+
+    a: int  # its first unknown
+    m: int  # rows (the left-over rows of the previous chunk first)
+    c: int  # unknowns it eliminates
+    kl: int
+    npend: int  # left-over rows of the previous chunk
+    lower: np.ndarray  # (kl, m) multipliers of the lower factor
+    ipiv: np.ndarray
+    upper: np.ndarray  # (kt + 1, c) upper factor, band storage without its all-zero superdiagonals
+    kt: int
+    coupling: np.ndarray | None  # the upper factor's block on the next chunk's unknowns (None: last)
+    QT: np.ndarray | None  # the transformation of the rows left over (None: last)
+
+
 class Factors:
     """The whole factorisation of a :class:`BandedSystem`, kept for further right-hand sides:
     per chunk the lower factor and pivots (the forward sweep), the orthogonal transformation
@@ -687,7 +711,7 @@ class Factors:
 
     def __init__(self, sysm: BandedSystem, plan):
         self.sysm, self.plan = sysm, plan
-        self.chunks: list[tuple] = []
+        self.chunks: list[_Chunk] = []
         self.min_pivot = np.inf
         pend = None
         nchunks = len(plan)
@@ -695,57 +719,44 @@ class Factors:
             last = i == nchunks - 1
             lu, ipiv, m, ncol, c, mp = _chunk_lu(sysm, a, b, kl, ku, pend, last, "last" if last else "ab0")
             self.min_pivot = min(self.min_pivot, mp)
-            if self.min_pivot < PIVOT_TOL:
-                raise IllPosedError(
-                    "the discretised tracking problem is singular (pivot %.1e): the tracked "
-                    "outputs cannot be moved by the inputs, or the weights leave the input "
-                    "undetermined" % self.min_pivot)
+            _check_pivot(self.min_pivot)
             kd = kl + ku
-            lower = np.array(lu[kd + 1:kd + 1 + kl, :m], order="F")
             band = lu[:kd + 1, :c]
             top = _zero_rows(band)  # leading all-zero superdiagonals are not kept
-            upper = np.array(band[top:], order="F")
             npend = 0 if pend is None else pend.shape[0]
-            if last:
-                self.chunks.append((a, m, c, kl, npend, lower, ipiv[:m].copy(), upper, kd - top, None, None))
-            else:
+            coup = QT = None
+            if not last:
+                coup = _coupling(lu, kd, c, ncol)
                 pend, QT = _leftover(lu, kd, c, m, ncol, sysm.bw)
-                self.chunks.append((a, m, c, kl, npend, lower, ipiv[:m].copy(), upper, kd - top,
-                                    _coupling(lu, kd, c, ncol), QT))
+            self.chunks.append(_Chunk(a, m, c, kl, npend, np.array(lu[kd + 1:kd + 1 + kl, :m], order="F"),
+                                      ipiv[:m].copy(), np.array(band[top:], order="F"), kd - top, coup, QT))
 
     @property
     def nbytes(self) -> int:
-        return sum(ch[5].nbytes + ch[7].nbytes + (ch[10].nbytes + ch[9].nbytes if ch[9] is not None else 0)
+        return sum(ch.lower.nbytes + ch.upper.nbytes + (ch.QT.nbytes + ch.coupling.nbytes if ch.QT is not None else 0)
                    for ch in self.chunks)
 
     def solve(self, f: np.ndarray) -> np.ndarray:
         """``K^-1 f`` (scaled unknowns ``y``)."""
-        N = self.sysm.n * self.sysm.w
         ys = []
         pend_rhs = None
-        for a, m, c, kl, npend, lower, ipiv, _, _, _, QT in self.chunks:
-            rhs = f[a:a + m].copy()
-            if npend:
-                rhs[:npend] = pend_rhs
-            L = _workspace("L%d" % kl, 2 * kl + 1, m)
-            if L[kl, 0] != 1.0 or L[kl, m - 1] != 1.0:  # (a fresh work array: U = I)
-                L[:kl] = 0.0
-                L[kl] = 1.0
-            L[kl + 1:] = lower
-            y, _ = lapack.dgbtrs(L, kl, 0, rhs[:, None], ipiv, overwrite_b=1)
-            y = y[:, 0]
-            if QT is None:
+        for ch in self.chunks:
+            rhs = f[ch.a:ch.a + ch.m].copy()
+            if ch.npend:
+                rhs[:ch.npend] = pend_rhs
+            y = _forward(ch.lower, ch.kl, ch.ipiv, rhs)
+            if ch.QT is None:
                 ys.append(y)
             else:
-                ys.append(y[:c])
-                pend_rhs = QT @ y[c:m]
-        out = np.empty(N)
-        for (a, m, c, kl, npend, lower, ipiv, upper, kt, coup, QT), yv in zip(self.chunks[::-1], ys[::-1]):
-            if coup is not None:
-                b = a + c
+                ys.append(y[:ch.c])
+                pend_rhs = ch.QT @ y[ch.c:ch.m]
+        out = np.empty(self.sysm.n * self.sysm.w)
+        for ch, yv in zip(self.chunks[::-1], ys[::-1]):
+            if ch.coupling is not None:
+                b = ch.a + ch.c
                 yv = yv.copy()
-                yv[c - coup.shape[0]:] -= coup @ out[b:b + coup.shape[1]]
-            out[a:a + c] = _usolve(upper, kt, c, yv)
+                yv[ch.c - ch.coupling.shape[0]:] -= ch.coupling @ out[b:b + ch.coupling.shape[1]]
+            out[ch.a:ch.a + ch.c] = _usolve(ch.upper, ch.kt, ch.c, yv)
         if not np.all(np.isfinite(out)):
             raise SolveError("the banded solve produced non-finite values")
         return out

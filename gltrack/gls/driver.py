@@ -235,6 +235,12 @@ def _rel(r: np.ndarray, size: np.ndarray) -> float:
     return float((np.abs(r) / scale).max())
 
 
+def _motion_span(problem: TrackingProblem, sol: Solution) -> float:
+    """The range of the motion the error estimate is relative to: the largest range of an
+    input or of a tracked output's reference."""
+    return float(max(np.ptp(sol.u, axis=0).max(), np.ptp(problem.reference.xi, axis=0).max(), 1e-300))
+
+
 def discretisation_error_estimate(problem: TrackingProblem, sol: Solution, method: str | None = None,
                                   alt: Solution | None = None) -> dict[str, float]:
     """A posteriori estimate of the discretisation error of the setpoints.
@@ -254,7 +260,7 @@ def discretisation_error_estimate(problem: TrackingProblem, sol: Solution, metho
     if alt is None:
         alt = solve_accepted(replace(problem, support=other), method)
     diff = float(np.abs(alt.u - sol.u).max())
-    span = float(max(np.ptp(sol.u, axis=0).max(), np.ptp(problem.reference.xi, axis=0).max(), 1e-300))
+    span = _motion_span(problem, sol)
     return {"discretisation_error_estimate": diff, "discretisation_error_rel": diff / span,
             "discretisation_error_support": float(other)}
 
@@ -322,7 +328,7 @@ def _defect_estimate(problem: TrackingProblem, sol: Solution) -> dict[str, float
     if "defect_u_change" not in r or r.get("defect_support") != _estimate_support(problem):
         return None
     first, second = r["defect_u_change"], r.get("defect_u_second", np.inf)
-    span = float(max(np.ptp(sol.u, axis=0).max(), np.ptp(problem.reference.xi, axis=0).max(), 1e-300))
+    span = _motion_span(problem, sol)
     bound = DEFECT_MARGIN * DISCRETISATION_TOLERANCE * span
     if not (first + second <= bound and (second <= 0.5 * first or second <= 0.01 * bound)):
         return None
