@@ -14,7 +14,7 @@ __all__ = [
     "TAU_VALLEY_BELOW", "DEFAULT_TRACKING_TOLERANCE", "AUTO_MAX_REFINEMENT",
     "DEFAULT_MEMORY_BUDGET", "MEMORY_BUDGET_ENV", "BANDED_STORE_ENV", "STAGE_PREFIX",
     "COMMAND_LINE", "EXPORT_FORMATS", "CARTESIAN_FORMATS", "UR_PERIOD", "MAX_STREAM_SAMPLES",
-    "SHAPERS", "SIMULATORS", "BLAS_THREADS",
+    "SHAPERS", "SIMULATORS", "BLAS_THREADS", "SOLVE_THREADS",
 ]
 
 #: limited quantity -> derivative order of the input it bounds (written as u_vel, u_acc, ...)
@@ -80,6 +80,11 @@ MEMORY_BUDGET_ENV = "GLTRACK_MEMORY_BUDGET"
 #: n = 40 000, 20x at n = 703 with the support-9 error estimate on a loaded 2-core machine.
 #: ``--jobs N`` runs N processes of one thread each.
 BLAS_THREADS = 1
+#: threads of one compile's banded solve: a long system is eliminated from both ends at once
+#: (:class:`gltrack.gls.banded.TwoSided`), its halves in two threads of one BLAS thread each
+#: (the LAPACK calls release the GIL).  ``--jobs N`` workers use one each, so N processes
+#: never run more than N threads of numerical work.
+SOLVE_THREADS = 2
 #: environment variable: MiB of banded factors kept before chunks are recomputed
 BANDED_STORE_ENV = "GLTRACK_BANDED_STORE_MB"
 

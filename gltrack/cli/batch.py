@@ -7,8 +7,9 @@ as soon as everything before it has finished, and shows a rich progress bar on s
 that is a terminal and the batch is long (never in ``--quiet`` or non-terminal use); in
 process, a compile that runs longer than two seconds shows its stage on stderr (in the
 bar's description when there is one), on a terminal only and never with ``--quiet``.
-Workers use one BLAS thread each (:data:`gltrack.constants.BLAS_THREADS`), so ``--jobs N``
-runs N threads of BLAS in all.
+Workers use one BLAS thread each (:data:`gltrack.constants.BLAS_THREADS`) and one solve
+thread (:data:`~gltrack.constants.SOLVE_THREADS` is for a compile alone), so ``--jobs N``
+runs N threads of numerical work in all.
 
 Without ``keep_going`` the batch stops at the first spec that cannot be compiled (a bad
 spec, a failed solve): specs not yet started are not compiled; with ``--jobs`` the ones
@@ -106,7 +107,9 @@ def run_batch(specs: list[Path], out: Path, solver: str | None, *, keep_going: b
             from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait  # only for --jobs
 
             with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futs = {pool.submit(compile_one, path, out, solver, False, memory_budget): i for i, path in enumerate(specs)}
+                # one BLAS thread and one solve thread per worker: N workers, N threads
+                futs = {pool.submit(compile_one, path, out, solver, False, memory_budget, solve_threads=1): i
+                        for i, path in enumerate(specs)}
                 pending = set(futs)
                 stop = False
                 while pending:

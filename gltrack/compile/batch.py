@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from ..constants import BLAS_THREADS
+from ..constants import BLAS_THREADS, SOLVE_THREADS
 from ..errors import ExitStatus, GltrackError
 from ..io.memory import release_memory
 from ..limits.checks import LimitCheck
@@ -71,7 +71,7 @@ def _quiet(stage: str) -> None:
 
 def compile_one(path: str | Path, out: str | Path, solver: str | None, raise_errors: bool = False,
                 memory_budget: int | None = None, progress: Callable[[str], None] | None = None,
-                blas_threads: int | None = BLAS_THREADS) -> Outcome:
+                blas_threads: int | None = BLAS_THREADS, solve_threads: int = SOLVE_THREADS) -> Outcome:
     """Load, compile and write one spec; errors become an Outcome (unless ``raise_errors``).
 
     ``progress`` is called with each stage's name as it starts (``"reading"``, the stages of
@@ -81,7 +81,7 @@ def compile_one(path: str | Path, out: str | Path, solver: str | None, raise_err
     try:
         say("reading")
         compiled = load_spec(path, solver=solver, memory_budget=memory_budget)
-        result = compile_problem(compiled, say, blas_threads)
+        result = compile_problem(compiled, say, blas_threads, solve_threads)
         if result.report.get("n", 0) >= RELEASE_MEMORY_FROM:
             release_memory()  # the solve's freed factors, before the files are made
         say("writing")

@@ -9,8 +9,9 @@ from typing import Callable
 
 import numpy as np
 
-from ..constants import BLAS_THREADS, ERROR_ESTIMATE_MAX_N
+from ..constants import BLAS_THREADS, ERROR_ESTIMATE_MAX_N, SOLVE_THREADS
 from ..export.pipeline import prepare_export
+from ..gls.banded import set_threads
 from ..gls.driver import accept, accept_discretisation
 from ..gls.problem import Solution, TrackingProblem
 from ..limits.checks import limit_checks, limit_set
@@ -54,19 +55,24 @@ def hoist_view(problem: TrackingProblem, sol: Solution) -> tuple[TrackingProblem
 
 
 def compile_problem(compiled: CompiledSpec, progress: Callable[[str], None] | None = None,
-                    blas_threads: int | None = BLAS_THREADS) -> CompileResult:
+                    blas_threads: int | None = BLAS_THREADS, solve_threads: int = SOLVE_THREADS) -> CompileResult:
     """Solve a :class:`~gltrack.spec.build.CompiledSpec` and derive everything the writers need.
 
     ``progress`` (optional) is called with the name of each stage as it starts (``"solve"``,
     ``"error estimate"``, ``"limits"``); ``blas_threads`` bounds the BLAS threads of the
     solves (:data:`~gltrack.constants.BLAS_THREADS`; the environment is not consulted), or None
-    where the caller set them for the process (:func:`gltrack.cli.entry.main`)."""
-    if blas_threads is None:  # set for the whole process before BLAS was loaded (the CLI)
-        return _compile(compiled, progress or _quiet)
-    from threadpoolctl import threadpool_limits  # noqa: PLC0415 - not loaded where the CLI set the threads
+    where the caller set them for the process (:func:`gltrack.cli.entry.main`);
+    ``solve_threads`` the threads of a long banded solve (:func:`gltrack.gls.banded.set_threads`)."""
+    old = set_threads(solve_threads)
+    try:
+        if blas_threads is None:  # set for the whole process before BLAS was loaded (the CLI)
+            return _compile(compiled, progress or _quiet)
+        from threadpoolctl import threadpool_limits  # noqa: PLC0415 - not loaded where the CLI set the threads
 
-    with threadpool_limits(limits=blas_threads, user_api="blas"):
-        return _compile(compiled, progress or _quiet)
+        with threadpool_limits(limits=blas_threads, user_api="blas"):
+            return _compile(compiled, progress or _quiet)
+    finally:
+        set_threads(old)
 
 
 def _quiet(stage: str) -> None:

@@ -45,16 +45,19 @@ from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg import lapack
+from scipy.linalg import lu_factor, lu_solve
 
 from ..constants import BANDED_STORE_ENV
 from ..core.model import model_matrices
 from ..errors import IllPosedError, SolveError
+from . import lapack_nogil
 from .discretise import input_equation_coeffs, kink_corrections, rest_conditions, stencil_tables
+from .lapack_nogil import gbtrf, gbtrs
 from .problem import TrackingProblem
 
 __all__ = ["solve_banded", "solve_banded_system", "BandedSystem", "banded_system", "STORE_BUDGET",
-           "CHUNK_SAMPLES", "Factors", "defect_correction", "FACTOR_BUDGET"]
+           "CHUNK_SAMPLES", "Factors", "defect_correction", "FACTOR_BUDGET", "TwoSided",
+           "TWO_SIDED_FROM", "set_threads"]
 
 #: bytes of upper factors kept for the back substitution before chunks are recomputed (896 MiB:
 #: a compile of n = 1e6 samples stays under 1.5 GB in all)
@@ -78,6 +81,9 @@ REFINE_ABOVE = 1e-14
 #: at n = 40 426, w = 10), padding 15 to 33 slower (0.26 s against 0.23 s, w = 5)
 KL_MIN = 33
 KL_PAD_FROM = 24
+#: unknowns from which the system is eliminated from both ends towards the middle
+#: (:class:`TwoSided`), the halves concurrently where two threads are allowed (:func:`set_threads`)
+TWO_SIDED_FROM = 40960
 #: a pivot below this (rows have unit norm, columns unit RMS) means the system is singular
 PIVOT_TOL = 1e-13
 
@@ -164,6 +170,24 @@ class BandedSystem:
             r0, r1 = max(k * w, a + npend), min((k + 1) * w, a + m)
             _put_rows(ab, kl, ku, r0 - a, blk[r0 - k * w:r1 - k * w], -2 * bw, ncol, clear=True)
         return ab
+
+    def reversed(self) -> BandedSystem:
+        """The same system with the order of its rows and of its unknowns reversed (row and
+        unknown ``P`` become ``N - 1 - P``): banded alike, its lower and upper bands
+        exchanged, so that an elimination from its start is one from this system's end
+        (kept: the two-sided elimination uses it for every right-hand side)."""
+        rev = self.__dict__.get("_reversed")
+        if rev is None:
+            n = self.n
+            rev = BandedSystem(
+                n, self.w, self.bw, self.support, self.interior[::-1, ::-1].copy(),
+                self.window[::-1, ::-1].copy(), {n - 1 - k: b[::-1, ::-1].copy() for k, b in self.special.items()},
+                self.f[::-1], self.col_scale[::-1].copy(),
+                None if self.rows is None else self.rows[::-1, ::-1],
+                None if self.windows is None else self.windows[::-1, ::-1, ::-1],
+                None if self.row_scale is None else self.row_scale[::-1, ::-1])
+            self.__dict__["_reversed"] = rev
+        return rev
 
     def norm_inf(self) -> float:
         """``max_i sum_j |K_ij|``."""
@@ -437,7 +461,8 @@ def _chunk_lu(sysm: BandedSystem, a: int, b: int, kl: int, ku: int, pend, last: 
     if npend:
         ip, jp = np.nonzero(pend)  # row i, unknown a + j
         ab[kd + ip - jp, jp] = pend[ip, jp]
-    lu, ipiv, info = lapack.dgbtrf(ab, kl, ku, m=m, n=ncol, overwrite_ab=1)
+    ipiv, info = gbtrf(ab, kl, ku, m, ncol)
+    lu = ab
     if info < 0:  # pragma: no cover
         raise SolveError(f"dgbtrf: illegal argument {-info}")
     if 0 < info <= c:
@@ -456,8 +481,7 @@ def _forward(lower: np.ndarray, kl: int, ipiv: np.ndarray, rhs: np.ndarray) -> n
         L[:kl] = 0.0
         L[kl] = 1.0
     L[kl + 1:] = lower
-    y, _ = lapack.dgbtrs(L, kl, 0, rhs[:, None], ipiv[:m], overwrite_b=1)
-    return y[:, 0]
+    return gbtrs(L, kl, 0, rhs, ipiv[:m])
 
 
 def _check_pivot(min_piv: float) -> None:
@@ -570,23 +594,22 @@ def _plan(n: int, w: int, bw: int, S: int):
 
 def _usolve(lu, kd: int, c: int, rhs: np.ndarray) -> np.ndarray:
     """Solve with the upper band factor ``lu[:kd + 1, :c]`` (dgbtrs with ``kl = 0``)."""
-    x, info = lapack.dgbtrs(lu[:, :c], 0, kd, rhs[:, None], _ONES_IPIV(c), overwrite_b=1)
-    return x[:, 0]
+    return gbtrs(lu[:, :c], 0, kd, rhs, _ONES_IPIV(c))
 
 
 def _ONES_IPIV(c: int) -> np.ndarray:
     piv = _local.__dict__.get("ipiv")
     if piv is None or len(piv) < c:
-        piv = np.arange(1, c + 1, dtype=np.int32)
+        piv = np.arange(1, c + 1, dtype=np.intc)
         _local.ipiv = piv
     return piv[:c]
 
 
-def _store(i: int, rows: int, cols: int, pooled: bool) -> np.ndarray:
-    """Storage for the upper factor of chunk ``i``: from the per-thread pool (reused by the
+def _store(name: str, rows: int, cols: int, pooled: bool) -> np.ndarray:
+    """Storage for the upper factor of a chunk: from the per-thread pool (reused by the
     next solve, no fresh pages) when the factors kept in all fit ``POOL_BYTES``."""
     if pooled:
-        return _workspace("U%d" % i, rows, cols)
+        return _workspace(name, rows, cols)
     return np.empty((rows, cols), order="F")
 
 
@@ -595,9 +618,49 @@ def release_workspace() -> None:
     _local.__dict__.pop("ws", None)
 
 
-def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndarray, float, int]:
-    """One factor-and-solve sweep for the right-hand side ``f``: returns ``(y, min_pivot,
-    recomputed)``.
+class TwoSided(NamedTuple):
+    """The plan of a two-sided elimination: the chunks of the first half (``front``, on the
+    system as it is) and of the second (``back``, on the system reversed,
+    :meth:`BandedSystem.reversed`), none of them a last chunk, and the unknowns
+    ``c1 .. c2 - 1`` between them, solved as one small dense system."""
+
+    front: list
+    back: list
+    c1: int
+    c2: int
+
+
+def _half_plan(k: int, w: int, bw: int, S: int) -> list:
+    """The chunks eliminating the first ``k`` samples' unknowns, all of them leaving rows
+    over: the start corner (``ku = 2 bw``), then interior chunks."""
+    edge = 4 * S
+    klm = max(bw, KL_MIN) if bw >= KL_PAD_FROM else bw
+    per_chunk = CHUNK_SAMPLES or max(64, CHUNK_UNKNOWNS // w)
+    nmid = max(1, int(round((k - edge) / per_chunk)))
+    cuts = [0] + [edge + ((k - edge) * i) // nmid for i in range(nmid + 1)]
+    return [(cuts[i] * w, cuts[i + 1] * w, klm, 2 * bw if i == 0 else bw) for i in range(len(cuts) - 1)]
+
+
+def _plan_for(sysm: BandedSystem):
+    """The elimination of ``sysm``: one-sided (:func:`_plan`) up to ``TWO_SIDED_FROM``
+    unknowns, two-sided (:class:`TwoSided`) beyond.  The choice depends on the size alone,
+    never on the threads at hand, so that a compile gives the same bits on any machine."""
+    n, w, bw, S = sysm.n, sysm.w, sysm.bw, sysm.support
+    edge = 4 * S
+    n_mid = 2 * (S // 2) + 2  # its rows reach neither half's unknowns: 2 bw + 2 w unknowns
+    k1 = (n - n_mid) // 2
+    if n * w < TWO_SIDED_FROM or k1 < 3 * edge:
+        return _plan(n, w, bw, S)
+    k2 = n - n_mid - k1
+    return TwoSided(_half_plan(k1, w, bw, S), _half_plan(k2, w, bw, S), k1 * w, (k1 + n_mid) * w)
+
+
+def _half_sweep(sysm: BandedSystem, plan, f: np.ndarray, budget: int, tag: str):
+    """The factor-and-solve sweep over ``plan``, chunks that all leave rows over, as a
+    generator: it first yields ``(pend, pend_rhs, min_pivot)``, the rows left over at its
+    end (on the ``2 bw`` unknowns after it) and their right-hand side; it is then sent the
+    values of those ``2 bw`` unknowns and yields ``(y, recomputed)`` for the unknowns it
+    eliminated.  ``tag`` names its work arrays (two halves can run in one thread).
 
     The upper factors are kept for the back substitution up to ``budget`` bytes: each is
     stored without its leading all-zero superdiagonals (partial pivoting fills about 40 of
@@ -605,16 +668,15 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndar
     is dropped, so the factors kept are the last ones that fit; a dropped chunk is factored
     again from its checkpoint (the rows the previous chunk left over) during the back
     substitution."""
-    N = sysm.n * sysm.w
     bw = sysm.bw
     nchunks = len(plan)
-    est = sum((min(kl, bw) + ku + 1) * (b - a) * 8 for i, (a, b, kl, ku) in enumerate(plan) if i < nchunks - 2)
+    end = plan[-1][1] if plan else 0
+    est = sum((min(kl, bw) + ku + 1) * (b - a) * 8 for (a, b, kl, ku) in plan[:-1])
     pooled = est <= min(POOL_BYTES, budget)
     if not pooled:  # do not hold on to a large pool
         cache = _local.__dict__.get("ws", {})
-        for k in [k for k in cache if k.startswith("U")]:
+        for k in [k for k in cache if k.startswith(tag + "U")]:
             del cache[k]
-    y = np.empty(N)
     stored: dict[int, tuple] = {}
     kept_bytes = 0
     first_kept = 0  # chunks before this one were dropped (or never kept)
@@ -624,55 +686,54 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndar
     pend = pend_rhs = None
     min_piv = np.inf
     for i, (a, b, kl, ku) in enumerate(plan):
-        last = i == nchunks - 1
-        if i < nchunks - 2:
+        if i < nchunks - 1:
             checkpoints[i] = (pend, pend_rhs)
-        slot = "last" if last else "ab%d" % (i % 2)
         lu, coup, yv, pend, pend_rhs, mp = _factor_chunk(sysm, a, b, kl, ku, pend, pend_rhs,
-                                                         last, slot, f)
+                                                         False, "%sab%d" % (tag, i % 2), f)
         min_piv = min(min_piv, mp)
         _check_pivot(min_piv)
         c = b - a
-        if last:
-            y[a:] = _usolve(lu, kl + ku, N - a, yv)
-        elif i == nchunks - 2:
+        if i == nchunks - 1:
             stored[i] = (lu, coup, yv, kl + ku)  # still in its work array for the backward pass
-        else:
-            # U's rows reach at most bw + ku past the diagonal (kl may be padded); the
-            # farthest superdiagonals are zero in practice: keep from the first nonzero one
-            kt = min(kl, bw) + ku
-            band = lu[kl + ku - kt:kl + ku + 1, :c]
-            top = _zero_rows(band)
-            kt -= top
-            size = (kt + 1) * c * 8
-            if keep_from is None and i >= 1:
-                # the factors to come are as wide as this interior one: keep the last that fit
-                keep_from = _keep_from(plan, kt + 1, budget)
-                for j in [j for j in stored if j < keep_from]:  # chunk 0: refactored instead
-                    old = stored.pop(j)
-                    kept_bytes -= old[0].nbytes
-                    known_y[j] = old[2]
-            if size > budget or (keep_from is not None and i < keep_from):
-                known_y[i] = yv  # refactored for the back substitution: its y is known
-                continue
-            Us = _store(i, kt + 1, c, pooled)
-            Us[:] = band[top:]
-            stored[i] = (Us, coup, yv, kt)
-            kept_bytes += size
-            while kept_bytes > budget:  # drop the earliest kept factors
-                while first_kept not in stored:
-                    first_kept += 1
-                old = stored.pop(first_kept)
+            continue
+        # U's rows reach at most bw + ku past the diagonal (kl may be padded); the
+        # farthest superdiagonals are zero in practice: keep from the first nonzero one
+        kt = min(kl, bw) + ku
+        band = lu[kl + ku - kt:kl + ku + 1, :c]
+        top = _zero_rows(band)
+        kt -= top
+        size = (kt + 1) * c * 8
+        if keep_from is None and i >= 1:
+            # the factors to come are as wide as this interior one: keep the last that fit
+            keep_from = _keep_from(plan, kt + 1, budget, 1)
+            for j in [j for j in stored if j < keep_from]:  # chunk 0: refactored instead
+                old = stored.pop(j)
                 kept_bytes -= old[0].nbytes
-                known_y[first_kept] = old[2]
+                known_y[j] = old[2]
+        if size > budget or (keep_from is not None and i < keep_from):
+            known_y[i] = yv  # refactored for the back substitution: its y is known
+            continue
+        Us = _store("%sU%d" % (tag, i), kt + 1, c, pooled)
+        Us[:] = band[top:]
+        stored[i] = (Us, coup, yv, kt)
+        kept_bytes += size
+        while kept_bytes > budget:  # drop the earliest kept factors
+            while first_kept not in stored:
+                first_kept += 1
+            old = stored.pop(first_kept)
+            kept_bytes -= old[0].nbytes
+            known_y[first_kept] = old[2]
+    tail = yield pend, pend_rhs, min_piv
+    y = np.empty(end + 2 * bw)
+    y[end:] = tail
     recomputed = 0
-    for i in range(nchunks - 2, -1, -1):
+    for i in range(nchunks - 1, -1, -1):
         a, b, kl, ku = plan[i]
         if i in stored:
             lu, coup, yv, kt = stored.pop(i)
         else:
             pin, pin_rhs = checkpoints.pop(i)
-            lu, coup, yv, *_ = _factor_chunk(sysm, a, b, kl, ku, pin, pin_rhs, False, "ab0", f,
+            lu, coup, yv, *_ = _factor_chunk(sysm, a, b, kl, ku, pin, pin_rhs, False, tag + "ab0", f,
                                              y_known=known_y.pop(i, None))
             kt = kl + ku
             recomputed += 1
@@ -680,9 +741,101 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndar
         rhs = yv.copy()
         rhs[c - coup.shape[0]:] -= coup @ y[b:b + coup.shape[1]]
         y[a:b] = _usolve(lu, kt, c, rhs)
+    yield y[:end], recomputed
+
+
+def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int,
+          rsys: BandedSystem | None = None) -> tuple[np.ndarray, float, int]:
+    """One factor-and-solve sweep for the right-hand side ``f``: returns ``(y, min_pivot,
+    recomputed)``.  With a :class:`TwoSided` plan (``rsys``: ``sysm`` reversed) the two
+    halves are eliminated concurrently (:func:`_both`), each with half the budget."""
+    N, bw = sysm.n * sysm.w, sysm.bw
+    if isinstance(plan, TwoSided):
+        rsys = rsys if rsys is not None else sysm.reversed()
+        front = _half_sweep(sysm, plan.front, f, budget // 2, "f")
+        back = _half_sweep(rsys, plan.back, f[::-1], budget // 2, "r")
+        (p1, r1, mp1), (p2, r2, mp2) = _both(lambda: next(front), lambda: next(back))
+        mid = _Middle(sysm, plan.c1, plan.c2, p1, p2)
+        min_piv = min(mp1, mp2, mid.min_pivot)
+        _check_pivot(min_piv)
+        ym = mid.solve(r1, f[plan.c1 + bw:plan.c2 - bw], r2)
+        (y1, n1), (y2, n2) = _both(lambda: front.send(ym[:2 * bw]), lambda: back.send(ym[::-1][:2 * bw]))
+        y = np.concatenate([y1, ym, y2[::-1]])
+        recomputed = n1 + n2
+    else:
+        sweep = _half_sweep(sysm, plan[:-1], f, budget, "")
+        pend, pend_rhs, min_piv = next(sweep)
+        a, b, kl, ku = plan[-1]
+        lu, _, yv, _, _, mp = _factor_chunk(sysm, a, b, kl, ku, pend, pend_rhs, True, "last", f)
+        min_piv = min(min_piv, mp)
+        _check_pivot(min_piv)
+        tail = _usolve(lu, kl + ku, N - a, yv)
+        head, recomputed = sweep.send(tail[:2 * bw])
+        y = np.concatenate([head, tail])
     if not np.all(np.isfinite(y)):
         raise SolveError("the banded solve produced non-finite values")
     return y, min_piv, recomputed
+
+
+class _Middle:
+    """The unknowns between the two halves of a two-sided elimination, ``c1 .. c2 - 1``:
+    their rows are the ``bw`` left over by each half and the system's own rows
+    ``c1 + bw .. c2 - bw - 1``, a small dense square system (LU with partial pivoting)."""
+
+    def __init__(self, sysm: BandedSystem, c1: int, c2: int, pend1: np.ndarray, pend2: np.ndarray):
+        bw, M = sysm.bw, c2 - c1
+        K = np.zeros((M, M))
+        K[:bw, :2 * bw] = pend1
+        K[M - bw:, M - 2 * bw:] = pend2[:, ::-1]  # the reversed half's unknowns c2 - 1, c2 - 2, ...
+        kl = ku = bw
+        ab = sysm.band(c1, bw, M - bw, M, kl, ku)
+        i = np.arange(bw, M - bw)[:, None]
+        j = i + np.arange(-bw, bw + 1)[None, :]
+        K[i, j] = ab[kl + ku + i - j, j]
+        self.lu = lu_factor(K, check_finite=False)
+        self.min_pivot = float(np.abs(np.diag(self.lu[0])).min())
+
+    def solve(self, r1: np.ndarray, rows: np.ndarray, r2: np.ndarray) -> np.ndarray:
+        return lu_solve(self.lu, np.concatenate([r1, rows, r2]), check_finite=False)
+
+
+def _pool():
+    """The one worker thread that runs the second half of a two-sided elimination."""
+    pool = _POOL[0]
+    if pool is None:
+        from concurrent.futures import ThreadPoolExecutor  # noqa: PLC0415 - only for long solves
+
+        pool = _POOL[0] = ThreadPoolExecutor(max_workers=1, thread_name_prefix="gltrack-banded")
+    return pool
+
+
+_POOL: list = [None]
+
+
+def _both(first, second):
+    """``(first(), second())``: ``second`` in the worker thread where :func:`set_threads`
+    allows two (the LAPACK calls release the GIL, :mod:`~gltrack.gls.lapack_nogil`), else
+    one after the other.  The halves share no data, so the result does not depend on it."""
+    if _THREADS[0] < 2:
+        return first(), second()
+    job = _pool().submit(second)
+    try:
+        a = first()
+    finally:
+        b = job.result()
+    return a, b
+
+
+def set_threads(threads: int) -> int:
+    """Threads the banded solver may use (1 or 2: the two halves of a two-sided
+    elimination run concurrently with 2); returns the previous setting.  The compiler sets
+    it (:data:`gltrack.constants.SOLVE_THREADS`); ``--jobs`` workers use one."""
+    old = _THREADS[0]
+    _THREADS[0] = 2 if threads >= 2 and lapack_nogil.AVAILABLE else 1
+    return old
+
+
+_THREADS = [1]
 
 
 class _Chunk(NamedTuple):
@@ -701,62 +854,105 @@ class _Chunk(NamedTuple):
     QT: np.ndarray | None  # the transformation of the rows left over (None: last)
 
 
+def _factor_chunks(sysm: BandedSystem, plan, last: bool, slot: str):
+    """The chunks of ``plan`` factored and kept (:class:`_Chunk`); with ``last`` its final chunk
+    runs to the end, else it leaves rows over.  Returns ``(chunks, pend, min_pivot)``."""
+    chunks: list[_Chunk] = []
+    min_piv = np.inf
+    pend = None
+    for i, (a, b, kl, ku) in enumerate(plan):
+        end = last and i == len(plan) - 1
+        lu, ipiv, m, ncol, c, mp = _chunk_lu(sysm, a, b, kl, ku, pend, end, "last" if end else slot)
+        min_piv = min(min_piv, mp)
+        _check_pivot(min_piv)
+        kd = kl + ku
+        band = lu[:kd + 1, :c]
+        top = _zero_rows(band)  # leading all-zero superdiagonals are not kept
+        npend = 0 if pend is None else pend.shape[0]
+        coup = QT = None
+        if not end:
+            coup = _coupling(lu, kd, c, ncol)
+            pend, QT = _leftover(lu, kd, c, m, ncol, sysm.bw)
+        chunks.append(_Chunk(a, m, c, kl, npend, np.array(lu[kd + 1:kd + 1 + kl, :m], order="F"),
+                             ipiv[:m].copy(), np.array(band[top:], order="F"), kd - top, coup, QT))
+    return chunks, pend, min_piv
+
+
+def _forward_chunks(chunks: list[_Chunk], f: np.ndarray):
+    """The forward sweep over kept chunks: ``(ys, pend_rhs)``, each chunk's transformed
+    right-hand side and that of the rows left over at the end."""
+    ys = []
+    pend_rhs = None
+    for ch in chunks:
+        rhs = f[ch.a:ch.a + ch.m].copy()
+        if ch.npend:
+            rhs[:ch.npend] = pend_rhs
+        y = _forward(ch.lower, ch.kl, ch.ipiv, rhs)
+        if ch.QT is None:
+            ys.append(y)
+        else:
+            ys.append(y[:ch.c])
+            pend_rhs = ch.QT @ y[ch.c:ch.m]
+    return ys, pend_rhs
+
+
+def _back_chunks(chunks: list[_Chunk], ys, tail: np.ndarray | None) -> np.ndarray:
+    """The back substitution over kept chunks, given the values ``tail`` of the unknowns
+    after them (None where the last chunk runs to the end)."""
+    end = chunks[-1].a + chunks[-1].c if chunks else 0
+    out = np.empty(end + (0 if tail is None else len(tail)))
+    if tail is not None:
+        out[end:] = tail
+    for ch, yv in zip(chunks[::-1], ys[::-1]):
+        if ch.coupling is not None:
+            b = ch.a + ch.c
+            yv = yv.copy()
+            yv[ch.c - ch.coupling.shape[0]:] -= ch.coupling @ out[b:b + ch.coupling.shape[1]]
+        out[ch.a:ch.a + ch.c] = _usolve(ch.upper, ch.kt, ch.c, yv)
+    return out[:end]
+
+
 class Factors:
     """The whole factorisation of a :class:`BandedSystem`, kept for further right-hand sides:
     per chunk the lower factor and pivots (the forward sweep), the orthogonal transformation
-    of its left-over rows and the upper factor with its coupling (the back substitution).
+    of its left-over rows and the upper factor with its coupling (the back substitution);
+    for a :class:`TwoSided` plan the chunks of both halves and the middle's dense LU.
     Built where it fits :data:`FACTOR_BUDGET`; a solve then costs two triangular sweeps
     instead of a factorisation, which makes iterative refinement and the defect correction of
     the error estimate (:func:`defect_correction`) cheap."""
 
-    def __init__(self, sysm: BandedSystem, plan):
+    def __init__(self, sysm: BandedSystem, plan, rsys: BandedSystem | None = None):
         self.sysm, self.plan = sysm, plan
-        self.chunks: list[_Chunk] = []
-        self.min_pivot = np.inf
-        pend = None
-        nchunks = len(plan)
-        for i, (a, b, kl, ku) in enumerate(plan):
-            last = i == nchunks - 1
-            lu, ipiv, m, ncol, c, mp = _chunk_lu(sysm, a, b, kl, ku, pend, last, "last" if last else "ab0")
-            self.min_pivot = min(self.min_pivot, mp)
+        self.middle = None
+        if isinstance(plan, TwoSided):
+            rsys = rsys if rsys is not None else sysm.reversed()
+            (self.chunks, p1, m1), (self.rchunks, p2, m2) = _both(
+                lambda: _factor_chunks(sysm, plan.front, False, "fab0"),
+                lambda: _factor_chunks(rsys, plan.back, False, "rab0"))
+            self.middle = _Middle(sysm, plan.c1, plan.c2, p1, p2)
+            self.min_pivot = min(m1, m2, self.middle.min_pivot)
             _check_pivot(self.min_pivot)
-            kd = kl + ku
-            band = lu[:kd + 1, :c]
-            top = _zero_rows(band)  # leading all-zero superdiagonals are not kept
-            npend = 0 if pend is None else pend.shape[0]
-            coup = QT = None
-            if not last:
-                coup = _coupling(lu, kd, c, ncol)
-                pend, QT = _leftover(lu, kd, c, m, ncol, sysm.bw)
-            self.chunks.append(_Chunk(a, m, c, kl, npend, np.array(lu[kd + 1:kd + 1 + kl, :m], order="F"),
-                                      ipiv[:m].copy(), np.array(band[top:], order="F"), kd - top, coup, QT))
+        else:
+            self.chunks, _, self.min_pivot = _factor_chunks(sysm, plan, True, "ab0")
+            self.rchunks = []
 
     @property
     def nbytes(self) -> int:
         return sum(ch.lower.nbytes + ch.upper.nbytes + (ch.QT.nbytes + ch.coupling.nbytes if ch.QT is not None else 0)
-                   for ch in self.chunks)
+                   for ch in self.chunks + self.rchunks)
 
     def solve(self, f: np.ndarray) -> np.ndarray:
         """``K^-1 f`` (scaled unknowns ``y``)."""
-        ys = []
-        pend_rhs = None
-        for ch in self.chunks:
-            rhs = f[ch.a:ch.a + ch.m].copy()
-            if ch.npend:
-                rhs[:ch.npend] = pend_rhs
-            y = _forward(ch.lower, ch.kl, ch.ipiv, rhs)
-            if ch.QT is None:
-                ys.append(y)
-            else:
-                ys.append(y[:ch.c])
-                pend_rhs = ch.QT @ y[ch.c:ch.m]
-        out = np.empty(self.sysm.n * self.sysm.w)
-        for ch, yv in zip(self.chunks[::-1], ys[::-1]):
-            if ch.coupling is not None:
-                b = ch.a + ch.c
-                yv = yv.copy()
-                yv[ch.c - ch.coupling.shape[0]:] -= ch.coupling @ out[b:b + ch.coupling.shape[1]]
-            out[ch.a:ch.a + ch.c] = _usolve(ch.upper, ch.kt, ch.c, yv)
+        if self.middle is None:
+            out = _back_chunks(self.chunks, _forward_chunks(self.chunks, f)[0], None)
+        else:
+            plan, bw = self.plan, self.sysm.bw
+            (ys1, r1), (ys2, r2) = _both(lambda: _forward_chunks(self.chunks, f),
+                                         lambda: _forward_chunks(self.rchunks, f[::-1]))
+            ym = self.middle.solve(r1, f[plan.c1 + bw:plan.c2 - bw], r2)
+            y1, y2 = _both(lambda: _back_chunks(self.chunks, ys1, ym[:2 * bw]),
+                           lambda: _back_chunks(self.rchunks, ys2, ym[::-1][:2 * bw]))
+            out = np.concatenate([y1, ym, y2[::-1]])
         if not np.all(np.isfinite(out)):
             raise SolveError("the banded solve produced non-finite values")
         return out
@@ -764,15 +960,17 @@ class Factors:
 
 def factor_bytes(sysm: BandedSystem, plan) -> int:
     """About the bytes :class:`Factors` keeps for ``sysm`` (upper factors at their full band)."""
+    if isinstance(plan, TwoSided):
+        return sum((kl + min(kl, sysm.bw) + ku + 1) * (b - a) * 8 for (a, b, kl, ku) in plan.front + plan.back)
     return sum((kl + (2 * sysm.bw if i == len(plan) - 1 else min(kl, sysm.bw)) + ku + 1) * (b - a) * 8
                for i, (a, b, kl, ku) in enumerate(plan))
 
 
-def _keep_from(plan, rows: int, budget: int) -> int:
-    """The first chunk whose factor is kept: the last chunks (not the final two, which keep
-    theirs in their work arrays) whose ``rows x columns`` factors fit ``budget`` bytes."""
-    keep, total = len(plan) - 2, 0
-    for j in range(len(plan) - 3, -1, -1):
+def _keep_from(plan, rows: int, budget: int, held: int = 2) -> int:
+    """The first chunk whose factor is kept: the last chunks (not the final ``held``, which
+    keep theirs in their work arrays) whose ``rows x columns`` factors fit ``budget`` bytes."""
+    keep, total = len(plan) - held, 0
+    for j in range(len(plan) - held - 1, -1, -1):
         total += rows * (plan[j][1] - plan[j][0]) * 8
         if total > budget:
             break
@@ -839,9 +1037,13 @@ def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float
 
 
 def _solve_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float], Factors | None]:
-    n, w, bw = sysm.n, sysm.w, sysm.bw
-    plan = _plan(n, w, bw, sysm.support)
+    n, w = sysm.n, sysm.w
+    plan = _plan_for(sysm)
+    rsys = None
     nchunks = len(plan)
+    if isinstance(plan, TwoSided):
+        rsys = sysm.reversed()
+        nchunks = len(plan.front) + len(plan.back) + 1
     fnorm = max(np.linalg.norm(sysm.f), 1e-300)
     knorm = sysm.norm_inf()
     af = np.abs(sysm.f)
@@ -856,17 +1058,17 @@ def _solve_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float], Fac
     factors = None
     recomputed = 0
     if factor_bytes(sysm, plan) <= FACTOR_BUDGET:
-        factors = Factors(sysm, plan)
+        factors = Factors(sysm, plan, rsys)
         min_piv = factors.min_pivot
         y = factors.solve(sysm.f)
 
         def again(r):
             return factors.solve(r)
     else:
-        y, min_piv, recomputed = _pass(sysm, plan, sysm.f, STORE_BUDGET)
+        y, min_piv, recomputed = _pass(sysm, plan, sysm.f, STORE_BUDGET, rsys)
 
         def again(r):
-            return _pass(sysm, plan, r, STORE_BUDGET)[0]
+            return _pass(sysm, plan, r, STORE_BUDGET, rsys)[0]
     res, res_rel, back, comp = figures(y)
     steps = 0
     # LU with partial pivoting is normwise backward stable; a componentwise backward error
