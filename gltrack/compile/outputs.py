@@ -53,7 +53,8 @@ def _times(k: np.ndarray, dt: float) -> np.ndarray:
     return np.round(k * dt, 12)
 
 
-def setpoints_json(result: CompileResult, problem: TrackingProblem, units: dict[str, str]) -> str:
+def setpoints_json(result: CompileResult, problem: TrackingProblem, units: dict[str, str]) -> Iterator[bytes]:
+    """The pieces of ``setpoints.json`` (its arrays' text made one at a time)."""
     rep = result.report
     n = len(result.solution.t)
     doc = {
@@ -70,12 +71,13 @@ def setpoints_json(result: CompileResult, problem: TrackingProblem, units: dict[
         "setpoints": {ax: {"position": arr[:, 0], "velocity": arr[:, 1], "acceleration": arr[:, 2]}
                       for ax, arr in result.setpoints.items()},
     }
-    return _dumps_with_arrays(doc) + "\n"
+    yield from _dumps_with_arrays(doc)
+    yield b"\n"
 
 
-def _dumps_with_arrays(doc: dict) -> str:
-    """``json.dumps(doc, allow_nan=False)`` where the numpy arrays in ``doc`` are written as
-    lists, the same bytes as ``.tolist()`` would give, by the fast exact writer."""
+def _dumps_with_arrays(doc: dict) -> Iterator[bytes]:
+    """``json.dumps(doc, allow_nan=False)`` in pieces, where the numpy arrays in ``doc`` are
+    written as lists, the same bytes as ``.tolist()`` would give, by the fast exact writer."""
     arrays: list[np.ndarray] = []
 
     def mark(o):
@@ -92,11 +94,14 @@ def _dumps_with_arrays(doc: dict) -> str:
     for j, piece in enumerate(pieces[1:]):
         i, sep, rest = piece.partition(_MARK_CLOSE)
         if i != str(j) or not sep:  # a string of the spec that looks like a mark: the plain way
-            return json.dumps(doc, allow_nan=False, default=lambda a: a.tolist())
-        out += [json_float_list(arrays[j]), rest]
+            yield json.dumps(doc, allow_nan=False, default=lambda a: a.tolist()).encode("utf-8")
+            return
+        out += [j, rest]
     if len(out) != 2 * len(arrays) + 1:
-        return json.dumps(doc, allow_nan=False, default=lambda a: a.tolist())
-    return "".join(out)
+        yield json.dumps(doc, allow_nan=False, default=lambda a: a.tolist()).encode("utf-8")
+        return
+    for k, item in enumerate(out):
+        yield json_float_list(arrays[item]).encode("ascii") if k % 2 else item.encode("utf-8")
 
 
 #: placeholder of the j-th array in the JSON text

@@ -29,6 +29,20 @@ chunk without widening it.  Only the chunk's upper factor (``kl + ku + 1`` value
 and its transformed right-hand side are kept for the back substitution.  The first and
 last chunks are factored with the wider band their corner rows need.
 
+Two-sided elimination (:class:`TwoSided`, from ``TWO_SIDED_FROM`` unknowns).  The same
+chunked elimination runs from the start of the system and, on the system reversed (rows and
+unknowns in the opposite order, :meth:`BandedSystem.reversed`: banded alike, with ``kl`` and
+``ku`` exchanged), from its end.  Each half stops ``bw`` rows short of a middle block of
+``2 bw + 2 w`` unknowns; the ``bw`` rows each half leaves over and the middle's own rows form
+a small square system, solved densely (LU with partial pivoting), and each half's back
+substitution starts from its values.  The halves share no data: they run in two threads
+where :func:`set_threads` allows (the LAPACK calls release the GIL,
+:mod:`~gltrack.gls.lapack_nogil`), each with half the budgets below.  Whether a system is
+eliminated one- or two-sided depends on its size alone, never on the threads, so the result
+is the same bits with one thread or two.  (The middle's pivots take part in the smallest
+pivot: they are those of a twisted factorisation, ``1 / |(K^-1)_ii|``, so a smaller one than
+the one-sided elimination shows is still a lower bound of the condition number.)
+
 Memory.  The upper factor costs up to ``(2 bw + 1)`` doubles per unknown (stored without its
 superdiagonals that pivoting left zero, about ``4 bw / 3 + 1``); where the factors exceed
 ``STORE_BUDGET`` bytes, only the last chunks keep them and the others are factored again from
@@ -659,8 +673,9 @@ def _half_sweep(sysm: BandedSystem, plan, f: np.ndarray, budget: int, tag: str):
     """The factor-and-solve sweep over ``plan``, chunks that all leave rows over, as a
     generator: it first yields ``(pend, pend_rhs, min_pivot)``, the rows left over at its
     end (on the ``2 bw`` unknowns after it) and their right-hand side; it is then sent the
-    values of those ``2 bw`` unknowns and yields ``(y, recomputed)`` for the unknowns it
-    eliminated.  ``tag`` names its work arrays (two halves can run in one thread).
+    solution vector (a view whose first ``end + 2 bw`` values are this half's unknowns and,
+    already filled, those ``2 bw``), fills in the unknowns it eliminated and yields the number
+    of chunks it factored again.  ``tag`` names its work arrays (two halves can run in one thread).
 
     The upper factors are kept for the back substitution up to ``budget`` bytes: each is
     stored without its leading all-zero superdiagonals (partial pivoting fills about 40 of
@@ -670,7 +685,6 @@ def _half_sweep(sysm: BandedSystem, plan, f: np.ndarray, budget: int, tag: str):
     substitution."""
     bw = sysm.bw
     nchunks = len(plan)
-    end = plan[-1][1] if plan else 0
     est = sum((min(kl, bw) + ku + 1) * (b - a) * 8 for (a, b, kl, ku) in plan[:-1])
     pooled = est <= min(POOL_BYTES, budget)
     if not pooled:  # do not hold on to a large pool
@@ -723,9 +737,7 @@ def _half_sweep(sysm: BandedSystem, plan, f: np.ndarray, budget: int, tag: str):
             old = stored.pop(first_kept)
             kept_bytes -= old[0].nbytes
             known_y[first_kept] = old[2]
-    tail = yield pend, pend_rhs, min_piv
-    y = np.empty(end + 2 * bw)
-    y[end:] = tail
+    y = yield pend, pend_rhs, min_piv  # the solution's first end + 2 bw values, the last 2 bw known
     recomputed = 0
     for i in range(nchunks - 1, -1, -1):
         a, b, kl, ku = plan[i]
@@ -741,7 +753,7 @@ def _half_sweep(sysm: BandedSystem, plan, f: np.ndarray, budget: int, tag: str):
         rhs = yv.copy()
         rhs[c - coup.shape[0]:] -= coup @ y[b:b + coup.shape[1]]
         y[a:b] = _usolve(lu, kt, c, rhs)
-    yield y[:end], recomputed
+    yield recomputed
 
 
 def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int,
@@ -758,9 +770,9 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int,
         mid = _Middle(sysm, plan.c1, plan.c2, p1, p2)
         min_piv = min(mp1, mp2, mid.min_pivot)
         _check_pivot(min_piv)
-        ym = mid.solve(r1, f[plan.c1 + bw:plan.c2 - bw], r2)
-        (y1, n1), (y2, n2) = _both(lambda: front.send(ym[:2 * bw]), lambda: back.send(ym[::-1][:2 * bw]))
-        y = np.concatenate([y1, ym, y2[::-1]])
+        y = np.empty(N)
+        y[plan.c1:plan.c2] = mid.solve(r1, f[plan.c1 + bw:plan.c2 - bw], r2)
+        n1, n2 = _both(lambda: front.send(y), lambda: back.send(y[::-1]))
         recomputed = n1 + n2
     else:
         sweep = _half_sweep(sysm, plan[:-1], f, budget, "")
@@ -769,9 +781,9 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int,
         lu, _, yv, _, _, mp = _factor_chunk(sysm, a, b, kl, ku, pend, pend_rhs, True, "last", f)
         min_piv = min(min_piv, mp)
         _check_pivot(min_piv)
-        tail = _usolve(lu, kl + ku, N - a, yv)
-        head, recomputed = sweep.send(tail[:2 * bw])
-        y = np.concatenate([head, tail])
+        y = np.empty(N)
+        y[a:] = _usolve(lu, kl + ku, N - a, yv)
+        recomputed = sweep.send(y)
     if not np.all(np.isfinite(y)):
         raise SolveError("the banded solve produced non-finite values")
     return y, min_piv, recomputed
@@ -1047,13 +1059,20 @@ def _solve_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float], Fac
     fnorm = max(np.linalg.norm(sysm.f), 1e-300)
     knorm = sysm.norm_inf()
     af = np.abs(sysm.f)
+    afmax = float(af.max()) if len(af) else 0.0
 
     def figures(y):
-        r = sysm.f - sysm.matvec(y)
-        back = np.abs(r).max() / (knorm * np.abs(y).max() + af.max())
-        # componentwise (Oettli-Prager): the small signals (co-states) are accurate only if it is small
-        comp = np.abs(r) / np.maximum(sysm.matvec(y, absolute=True) + af, 1e-300)
-        return r, float(np.linalg.norm(r) / fnorm), float(back), float(comp.max())
+        r = sysm.matvec(y)
+        np.subtract(sysm.f, r, out=r)
+        rmax = max(r.max(), -r.min()) if len(r) else 0.0
+        back = rmax / (knorm * max(y.max(), -y.min()) + afmax)
+        # componentwise (Oettli-Prager): the small signals (co-states) are accurate only if it
+        # is small; in place, a long system holds one temporary beside r
+        size = sysm.matvec(y, absolute=True)
+        size += af
+        np.maximum(size, 1e-300, out=size)
+        np.divide(np.abs(r), size, out=size)
+        return r, float(np.linalg.norm(r) / fnorm), float(back), float(size.max())
 
     factors = None
     recomputed = 0

@@ -10,9 +10,12 @@ should be is replaced, not written through.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import os
+import queue
 import shutil
 import tempfile
+import threading
 from pathlib import Path
 from typing import Callable, Iterable
 
@@ -104,16 +107,64 @@ def atomic_output_dir(out: Path, name: str, files: dict[str, str | bytes | Calla
 
 def write_durably(path: Path, data: bytes | Iterable[bytes]) -> tuple[int, str]:
     """Write ``data`` (bytes, or its pieces in order) to ``path`` and ``fsync`` it (one file of
-    an :func:`atomic_output_dir` set); returns its size and sha256 (hex), computed as written."""
-    digest, size = hashlib.sha256(), 0
+    an :func:`atomic_output_dir` set); returns its size and sha256 (hex), computed as written.
+
+    Pieces are hashed and written by a second thread while the caller's iterator makes the
+    next one (making a table's text holds the GIL; hashing, writing and the sync do not), at
+    most :data:`PIECES_AHEAD` pieces ahead, so memory stays a few pieces."""
+    if isinstance(data, bytes):
+        data = (data,)
+    digest = hashlib.sha256()
     with open(path, "wb") as fh:
-        for piece in ((data,) if isinstance(data, bytes) else data):
-            fh.write(piece)
-            digest.update(piece)
-            size += len(piece)
+        it = iter(data)
+        first = next(it, None)
+        if first is not None:
+            second = next(it, None)
+            if second is None:  # one piece: nothing to overlap
+                fh.write(first)
+                digest.update(first)
+            else:
+                _write_behind(fh, digest, itertools.chain((first, second), it))
         fh.flush()
         os.fsync(fh.fileno())
+        size = fh.tell()
     return size, digest.hexdigest()
+
+
+#: pieces made ahead of the writing thread (:func:`write_durably`)
+PIECES_AHEAD = 2
+
+
+def _write_behind(fh, digest, pieces: Iterable[bytes]) -> None:
+    """Write and hash ``pieces`` in a thread while they are made in this one."""
+    q: queue.Queue = queue.Queue(maxsize=PIECES_AHEAD)
+    failed: list[BaseException] = []
+
+    def consume() -> None:
+        while True:
+            piece = q.get()
+            if piece is None:
+                return
+            if failed:
+                continue  # drain: the maker must not block on a full queue
+            try:
+                fh.write(piece)
+                digest.update(piece)
+            except BaseException as exc:  # noqa: BLE001 - handed to the making thread
+                failed.append(exc)
+
+    worker = threading.Thread(target=consume, name="gltrack-write", daemon=True)
+    worker.start()
+    try:
+        for piece in pieces:
+            if failed:
+                break
+            q.put(piece)
+    finally:
+        q.put(None)
+        worker.join()
+    if failed:
+        raise failed[0]
 
 
 def _fsync_dir(path: Path) -> None:

@@ -3,6 +3,7 @@ the same bytes, every float read back exactly."""
 
 import hashlib
 import json
+import threading
 
 import numpy as np
 import pytest
@@ -49,6 +50,28 @@ def test_write_durably_reports_size_and_digest_of_what_it_wrote(tmp_path):
     data = (tmp_path / "f.csv").read_bytes()
     assert data == b"".join(pieces) and size == len(data) and sha == hashlib.sha256(data).hexdigest()
     assert write_durably(tmp_path / "g", data) == (size, sha)
+
+
+def test_write_durably_writes_behind_in_order_and_hands_errors_back(tmp_path):
+    """Many pieces (written by the second thread while they are made): the same bytes in
+    order; an error of the maker or of the writing reaches the caller, and no thread is left."""
+    rng = np.random.default_rng(0)
+    pieces = [rng.bytes(int(rng.integers(0, 5000))) for _ in range(200)]
+    size, sha = write_durably(tmp_path / "many", iter(pieces))
+    data = b"".join(pieces)
+    assert (tmp_path / "many").read_bytes() == data
+    assert (size, sha) == (len(data), hashlib.sha256(data).hexdigest())
+    before = threading.active_count()
+
+    def failing():
+        yield from pieces[:50]
+        raise ValueError("maker failed")
+
+    with pytest.raises(ValueError, match="maker failed"):
+        write_durably(tmp_path / "bad", failing())
+    with pytest.raises(TypeError):  # the writing thread's error (str is not bytes)
+        write_durably(tmp_path / "bad2", iter([b"a", "not bytes", *pieces]))
+    assert threading.active_count() == before
 
 
 def test_csv_text_edge_cases():
