@@ -11,9 +11,9 @@ import numpy as np
 
 from ..constants import BLAS_THREADS, ERROR_ESTIMATE_MAX_N, SOLVE_THREADS
 from ..export.pipeline import prepare_export
-from ..gls.banded import set_threads
 from ..gls.driver import accept, accept_discretisation
 from ..gls.problem import Solution, TrackingProblem
+from ..gls.threads import set_threads
 from ..limits.checks import limit_checks, limit_set
 from ..limits.solve import solve_for_limits
 from ..spec.build import CompiledSpec

@@ -64,7 +64,7 @@ from scipy.linalg import lu_factor, lu_solve
 from ..constants import BANDED_STORE_ENV
 from ..core.model import model_matrices
 from ..errors import IllPosedError, SolveError
-from . import lapack_nogil
+from . import threads as _threads
 from .discretise import input_equation_coeffs, kink_corrections, rest_conditions, stencil_tables
 from .lapack_nogil import gbtrf, gbtrs
 from .problem import TrackingProblem
@@ -80,6 +80,8 @@ STORE_BUDGET = int(float(os.environ.get(BANDED_STORE_ENV, "896")) * 2**20)
 POOL_BYTES = int(float(os.environ.get("GLTRACK_BANDED_POOL_MB", "256")) * 2**20)
 #: rows per block of the residual product (bounds its temporary to about 4 MB)
 MATVEC_ROWS = 8192
+#: samples from which the residual product runs as two halves (:mod:`~gltrack.gls.threads`)
+MATVEC_SPLIT_FROM = 8 * MATVEC_ROWS
 #: bytes a whole factorisation may take to be kept for further solves (:class:`Factors`);
 #: beyond it the factor-and-solve sweep stores only upper factors (``STORE_BUDGET``)
 FACTOR_BUDGET = int(float(os.environ.get("GLTRACK_BANDED_FACTOR_MB", "192")) * 2**20)
@@ -220,14 +222,26 @@ class BandedSystem:
         if absolute:
             y = np.abs(y)
         win = np.lib.stride_tricks.sliding_window_view(y, S * w)[::w]
+        nwin = len(win)
         if self.windows is None:
             wm = np.abs(self.window) if absolute else self.window
-            # in blocks of rows: the product copies its strided operand (S w values per row)
-            for lo in range(0, len(win), MATVEC_ROWS):
-                out[half + lo:half + min(lo + MATVEC_ROWS, len(win))] = win[lo:lo + MATVEC_ROWS] @ wm.T
+
+            def part(lo0: int, hi0: int) -> None:
+                # in blocks of rows: the product copies its strided operand (S w values per row)
+                for lo in range(lo0, hi0, MATVEC_ROWS):
+                    hi = min(lo + MATVEC_ROWS, hi0)
+                    out[half + lo:half + hi] = win[lo:hi] @ wm.T
         else:
             wv = self.windows[half:n - half]
-            out[half:n - half] = np.einsum("kc,krc->kr", win, np.abs(wv) if absolute else wv)
+
+            def part(lo0: int, hi0: int) -> None:
+                ws = wv[lo0:hi0]
+                out[half + lo0:half + hi0] = np.einsum("kc,krc->kr", win[lo0:hi0], np.abs(ws) if absolute else ws)
+        if nwin >= MATVEC_SPLIT_FROM:  # two halves at once (the same blocks: the same bits)
+            mid = (nwin // 2) // MATVEC_ROWS * MATVEC_ROWS
+            _threads.both(lambda: part(0, mid), lambda: part(mid, nwin))
+        else:
+            part(0, nwin)
         for k, blk in self.special.items():
             P = np.arange(k * w, (k + 1) * w)
             cols = P[:, None] + np.arange(-2 * self.bw, 2 * self.bw + 1)[None, :]
@@ -760,19 +774,19 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int,
           rsys: BandedSystem | None = None) -> tuple[np.ndarray, float, int]:
     """One factor-and-solve sweep for the right-hand side ``f``: returns ``(y, min_pivot,
     recomputed)``.  With a :class:`TwoSided` plan (``rsys``: ``sysm`` reversed) the two
-    halves are eliminated concurrently (:func:`_both`), each with half the budget."""
+    halves are eliminated concurrently (:func:`~gltrack.gls.threads.both`), each with half the budget."""
     N, bw = sysm.n * sysm.w, sysm.bw
     if isinstance(plan, TwoSided):
         rsys = rsys if rsys is not None else sysm.reversed()
         front = _half_sweep(sysm, plan.front, f, budget // 2, "f")
         back = _half_sweep(rsys, plan.back, f[::-1], budget // 2, "r")
-        (p1, r1, mp1), (p2, r2, mp2) = _both(lambda: next(front), lambda: next(back))
+        (p1, r1, mp1), (p2, r2, mp2) = _threads.both(lambda: next(front), lambda: next(back))
         mid = _Middle(sysm, plan.c1, plan.c2, p1, p2)
         min_piv = min(mp1, mp2, mid.min_pivot)
         _check_pivot(min_piv)
         y = np.empty(N)
         y[plan.c1:plan.c2] = mid.solve(r1, f[plan.c1 + bw:plan.c2 - bw], r2)
-        n1, n2 = _both(lambda: front.send(y), lambda: back.send(y[::-1]))
+        n1, n2 = _threads.both(lambda: front.send(y), lambda: back.send(y[::-1]))
         recomputed = n1 + n2
     else:
         sweep = _half_sweep(sysm, plan[:-1], f, budget, "")
@@ -811,43 +825,13 @@ class _Middle:
         return lu_solve(self.lu, np.concatenate([r1, rows, r2]), check_finite=False)
 
 
-def _pool():
-    """The one worker thread that runs the second half of a two-sided elimination."""
-    pool = _POOL[0]
-    if pool is None:
-        from concurrent.futures import ThreadPoolExecutor  # noqa: PLC0415 - only for long solves
-
-        pool = _POOL[0] = ThreadPoolExecutor(max_workers=1, thread_name_prefix="gltrack-banded")
-    return pool
-
-
-_POOL: list = [None]
-
-
-def _both(first, second):
-    """``(first(), second())``: ``second`` in the worker thread where :func:`set_threads`
-    allows two (the LAPACK calls release the GIL, :mod:`~gltrack.gls.lapack_nogil`), else
-    one after the other.  The halves share no data, so the result does not depend on it."""
-    if _THREADS[0] < 2:
-        return first(), second()
-    job = _pool().submit(second)
-    try:
-        a = first()
-    finally:
-        b = job.result()
-    return a, b
-
-
 def set_threads(threads: int) -> int:
     """Threads the banded solver may use (1 or 2: the two halves of a two-sided
-    elimination run concurrently with 2); returns the previous setting.  The compiler sets
-    it (:data:`gltrack.constants.SOLVE_THREADS`); ``--jobs`` workers use one."""
-    old = _THREADS[0]
-    _THREADS[0] = 2 if threads >= 2 and lapack_nogil.AVAILABLE else 1
-    return old
+    elimination run concurrently with 2); returns the previous setting
+    (:func:`gltrack.gls.threads.set_threads`)."""
+    return _threads.set_threads(threads)
 
 
-_THREADS = [1]
 
 
 class _Chunk(NamedTuple):
@@ -938,7 +922,7 @@ class Factors:
         self.middle = None
         if isinstance(plan, TwoSided):
             rsys = rsys if rsys is not None else sysm.reversed()
-            (self.chunks, p1, m1), (self.rchunks, p2, m2) = _both(
+            (self.chunks, p1, m1), (self.rchunks, p2, m2) = _threads.both(
                 lambda: _factor_chunks(sysm, plan.front, False, "fab0"),
                 lambda: _factor_chunks(rsys, plan.back, False, "rab0"))
             self.middle = _Middle(sysm, plan.c1, plan.c2, p1, p2)
@@ -959,10 +943,10 @@ class Factors:
             out = _back_chunks(self.chunks, _forward_chunks(self.chunks, f)[0], None)
         else:
             plan, bw = self.plan, self.sysm.bw
-            (ys1, r1), (ys2, r2) = _both(lambda: _forward_chunks(self.chunks, f),
+            (ys1, r1), (ys2, r2) = _threads.both(lambda: _forward_chunks(self.chunks, f),
                                          lambda: _forward_chunks(self.rchunks, f[::-1]))
             ym = self.middle.solve(r1, f[plan.c1 + bw:plan.c2 - bw], r2)
-            y1, y2 = _both(lambda: _back_chunks(self.chunks, ys1, ym[:2 * bw]),
+            y1, y2 = _threads.both(lambda: _back_chunks(self.chunks, ys1, ym[:2 * bw]),
                            lambda: _back_chunks(self.rchunks, ys2, ym[::-1][:2 * bw]))
             out = np.concatenate([y1, ym, y2[::-1]])
         if not np.all(np.isfinite(out)):

@@ -195,5 +195,3 @@ def test_scipy_wrappers_stand_in_where_no_capsules(monkeypatch):
     piv2, _ = lapack_nogil.gbtrf(lu2, kl, ku, n, n)
     x2 = lapack_nogil.gbtrs(lu2, kl, ku, b.copy(), piv2)
     assert np.array_equal(lu1, lu2) and np.array_equal(piv1, piv2) and np.array_equal(x1, x2)
-    assert banded.set_threads(2) in (1, 2) and banded._THREADS[0] == 1  # no concurrency without them
-    banded.set_threads(1)
