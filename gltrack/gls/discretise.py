@@ -156,43 +156,47 @@ def kink_corrections(problem: TrackingProblem, chain: list[sp.csr_matrix] | None
     dt = ref.dt
     m = problem.m
     tables = stencil_tables(ls, dt, m)
-    kinks = []
     t_first, t_last = ref.t[starts], ref.t[starts + ls - 1]  # both non-decreasing in k
     # the rows whose window straddles each kink t_j: t_first < t_j < t_last (a contiguous range of k)
     tk = np.asarray(ref.kink_times, dtype=float)
+    vk = np.asarray(ref.kink_jumps, dtype=float).reshape(len(tk), -1)
     row_lo, row_hi = np.searchsorted(t_last, tk, side="right"), np.searchsorted(t_first, tk, side="left")
-    for j, (tj, vj) in enumerate(zip(ref.kink_times, ref.kink_jumps)):
-        if row_hi[j] <= row_lo[j] or not np.any(vj):
-            continue
-        rows = np.arange(row_lo[j], row_hi[j])
-        lo, hi = starts[row_lo[j]], starts[row_hi[j] - 1] + ls  # starts is non-decreasing
-        kinks.append((tj, vj, rows, lo, hi, M if frozen is None else frozen[j]))
-    if not kinks:
+    use = np.flatnonzero((row_hi > row_lo) & np.any(vk != 0.0, axis=1))
+    if not len(use):
         return out
-    # the ramp responses of all kinks at once (one batched Taylor series)
-    taus = np.concatenate([ref.t[lo:hi] - tj for tj, _, _, lo, hi, _ in kinks])
-    bs = np.concatenate([np.broadcast_to(N @ vj, (hi - lo, N.shape[0])) for _, vj, _, lo, hi, _ in kinks])
+    # every kink's samples lo .. hi-1 (the windows of its straddling rows) stacked, and its
+    # rows: index arrays built at once (a long program has 10^4 kinks)
+    tk, vk, row_lo, row_hi = tk[use], vk[use], row_lo[use], row_hi[use]
+    lo_k, hi_k = starts[row_lo], starts[row_hi - 1] + ls  # starts is non-decreasing
+    span = hi_k - lo_k
+    offs = np.concatenate([[0], np.cumsum(span)])
+    seg = np.repeat(np.arange(len(use)), span)  # the kink of each stacked sample
+    taus = ref.t[lo_k[seg] + (np.arange(offs[-1]) - offs[seg])] - tk[seg]
+    nv = np.array([N @ v for v in vk])  # N v_j, each as its own product (the same bits as before)
+    bs = nv[seg]
     if frozen is None:
         sigs = _ramp_response_batch(M, bs, taus)
     else:
         sigs = np.zeros((len(taus), M.shape[0]))
-    offs = np.cumsum([0] + [hi - lo for *_, lo, hi, _ in kinks])
     lx, ll, lu0 = lay.x, lay.lam, lay.u(0)
     if frozen is None:
         dsig = sigs @ M.T + np.maximum(taus, 0.0)[:, None] * bs  # bs rows: N v_j
     else:  # a frozen M(t_j) per kink
         dsig = np.empty_like(sigs)
-        for (tj, vj, rows, lo, hi, Mj), o in zip(kinks, offs):
-            sl = slice(o, o + hi - lo)
+        for j, (o, o2) in enumerate(zip(offs[:-1], offs[1:])):
+            sl, Mj = slice(o, o2), frozen[use[j]]
             sigs[sl] = _ramp_response_batch(Mj, bs[sl], taus[sl])
             dsig[sl] = sigs[sl] @ Mj.T + np.maximum(taus[sl], 0.0)[:, None] * bs[sl]
     # every straddling row of every kink at once: its sample, its own row of ``sigs`` and the
     # first row of its stencil window there, grouped by its position in the window (centred,
     # but for the first and last samples): np.matmul of a stack of windows gives each row the
     # bits of its own stencil product, and np.add.at sums the kinks whose windows overlap
-    rows_all = np.concatenate([rows for _, _, rows, *_ in kinks])
-    own = np.concatenate([rows - lo + o for (_, _, rows, lo, _, _), o in zip(kinks, offs)])
-    first = np.concatenate([starts[rows] - lo + o for (_, _, rows, lo, _, _), o in zip(kinks, offs)])
+    cnt = row_hi - row_lo
+    roffs = np.concatenate([[0], np.cumsum(cnt)])
+    rseg = np.repeat(np.arange(len(use)), cnt)  # the kink of each straddling row
+    rows_all = row_lo[rseg] + (np.arange(roffs[-1]) - roffs[rseg])
+    own = rows_all - lo_k[rseg] + offs[rseg]
+    first = starts[rows_all] - lo_k[rseg] + offs[rseg]
     pos_all = rows_all - starts[rows_all]
     su = [sigs[:, lay.u(k)] for k in range(2 * m)] + [dsig[:, lay.u(2 * m - 1)]]
     for pos in np.unique(pos_all):
