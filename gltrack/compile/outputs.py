@@ -13,7 +13,7 @@ import numpy as np
 from ..export.pipeline import export_files
 from ..gls.problem import TrackingProblem
 from ..io.atomic import atomic_output_dir, write_durably
-from ..io.text import csv_chunks, json_dumps, json_float_list
+from ..io.text import csv_chunks, json_dumps, json_float_bytes
 from .manifest import REPORT_FILE, manifest, stream_entry
 
 if TYPE_CHECKING:
@@ -101,7 +101,7 @@ def _dumps_with_arrays(doc: dict) -> Iterator[bytes]:
         yield json.dumps(doc, allow_nan=False, default=lambda a: a.tolist()).encode("utf-8")
         return
     for k, item in enumerate(out):
-        yield json_float_list(arrays[item]).encode("ascii") if k % 2 else item.encode("utf-8")
+        yield json_float_bytes(arrays[item]) if k % 2 else item.encode("utf-8")
 
 
 #: placeholder of the j-th array in the JSON text

@@ -9,8 +9,8 @@ from typing import Iterable
 import numpy as np
 import orjson
 
-__all__ = ["fmt", "csv_text", "csv_bytes", "csv_chunks", "json_dumps", "json_float_list", "parse_setpoints_header",
-           "LENGTH_UNITS", "TIME_UNITS"]
+__all__ = ["fmt", "csv_text", "csv_bytes", "csv_chunks", "json_dumps", "json_float_list", "json_float_bytes",
+           "parse_setpoints_header", "LENGTH_UNITS", "TIME_UNITS"]
 
 #: factor to SI of each length and time unit a table may be written in
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}
@@ -60,10 +60,15 @@ def json_float_list(a: np.ndarray) -> str:
     """``json.dumps(a.tolist())`` of a finite 1-D float array (same bytes, ``-0.0`` kept),
     without building the list; :class:`ValueError` for a non-finite value, as ``json.dumps``
     with ``allow_nan=False``."""
+    return json_float_bytes(a).decode("ascii")
+
+
+def json_float_bytes(a: np.ndarray) -> bytes:
+    """:func:`json_float_list` as the bytes written (a long array's text is not copied to str)."""
     a = np.ascontiguousarray(a, dtype=float)
     if not np.all(np.isfinite(a)):
         raise ValueError("Out of range float values are not JSON compliant")
-    return _orjson_repr(a).replace(b",", b", ").decode("ascii")
+    return _orjson_repr(a).replace(b",", b", ")
 
 
 def csv_text(header: list[str], columns: Iterable[np.ndarray], ints: int = 1) -> str:
