@@ -78,8 +78,12 @@ def child_gls(solver: str, repeat: int, reps: int) -> dict:
     p, q = problem.model.p, problem.model.q
     t_asm, t_tot = [], []
     for _ in range(reps):
-        if solver == "parts":  # what a compile runs: gltrack.gls.driver.solve, one axis at a time
+        if solver == "parts":  # what a compile runs: gltrack.gls.driver.solve, one axis at a time,
+            from gltrack.constants import SOLVE_THREADS  # with the compiler's solve threads
             from gltrack.gls.driver import solve
+            from gltrack.gls.threads import set_threads
+
+            set_threads(SOLVE_THREADS)
 
             t0 = time.perf_counter()
             sol = solve(problem)
@@ -411,7 +415,8 @@ def main():
         if "objective_rel_gap" in row:
             print(f"{'':>5} {'':>8} {'':>7} objective (GLS - QP)/QP = {row['objective_rel_gap']:+.2e}")
     print("ratio: slower solver's total over banded total, same run (parts: banded total over parts "
-          "total).  parts: gltrack.gls.driver.solve, the axes solved one at a time, residual checks "
+          "total).  parts: gltrack.gls.driver.solve, the axes solved one at a time (two threads from "
+          "40 960 unknowns, as a compile), residual checks "
           "included.  * cvxpy: Clarabel solve time only; its total includes building and compiling the problem.")
     e = results.get("end_to_end_1e6")
     if e:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -83,3 +84,25 @@ def test_an_unknown_solver_is_exit_2(tmp_path):
     o = compile_one(spec, tmp_path / "out", "magic")
     assert o.status == 2 and "solver 'magic' is not available" in o.messages[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_a_long_program_gives_the_same_bytes_with_one_solve_thread_or_two(tmp_path):
+    """A program long enough for the two-sided elimination (two threads in a compile alone,
+    one in a ``--jobs`` worker): every file the same bytes either way."""
+    import sys  # noqa: PLC0415
+
+    from gltrack.gls import banded  # noqa: PLC0415
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    from long_spec import spec as long_spec  # noqa: PLC0415
+
+    path = tmp_path / "long.yaml"
+    path.write_text(long_spec(22))  # n = 9 148 samples: 45 740 unknowns per axis
+    outs = []
+    for threads in (1, 2):
+        out = tmp_path / f"out{threads}"
+        assert compile_one(path, out, None, solve_threads=threads).status == 0
+        outs.append({p.name: p.read_bytes() for p in sorted((out / "long-22").iterdir())})
+    assert outs[0] == outs[1]
+    rep = json.loads(outs[1]["report.json"])
+    assert rep["n"] * 5 >= banded.TWO_SIDED_FROM  # two-sided indeed
