@@ -180,7 +180,7 @@ def robust_lines(rows) -> list[str]:
         if rng is not None:
             at = ", ".join(f"{k} = {v:.4g}" for k, v in rng["params"].items())
             line += (f"; residual <= {1e3 * rb['residual_limit']:.3g} mm over the range: worst {1e3 * rng['residual']:.3g}"
-                     f" mm at {at} ({rng['points']} models checked, {rng['exchange_rounds']} exchange rounds)")
+                     f" mm at {at} ({rng['points']} models checked, {_count(rng['exchange_rounds'], 'exchange round')})")
         out.append(line)
     return out
 
@@ -265,3 +265,8 @@ def main(argv: list[str] | None = None) -> int:
 def run() -> None:
     code = main()
     sys.exit(code)
+
+
+def _count(k: int, noun: str) -> str:
+    """``1 exchange round``, ``2 exchange rounds``."""
+    return f"{k} {noun}" if k == 1 else f"{k} {noun}s"
