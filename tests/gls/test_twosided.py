@@ -158,7 +158,7 @@ def test_nogil_lapack_releases_the_gil():
     if not lapack_nogil.AVAILABLE:
         pytest.skip("this scipy exports no LAPACK capsules")
     rng = np.random.default_rng(0)
-    n, kl, ku = 400_000, 15, 30
+    n, kl, ku = 100_000, 15, 30
     ab = _band(rng, n, kl, ku)
     ab[kl + ku] += 60.0  # diagonally dominant: no breakdown
     ticks = []
