@@ -80,8 +80,6 @@ STORE_BUDGET = int(float(os.environ.get(BANDED_STORE_ENV, "896")) * 2**20)
 POOL_BYTES = int(float(os.environ.get("GLTRACK_BANDED_POOL_MB", "256")) * 2**20)
 #: rows per block of the residual product (bounds its temporary to about 4 MB)
 MATVEC_ROWS = 8192
-#: samples from which the residual product runs as two halves (:mod:`~gltrack.gls.threads`)
-MATVEC_SPLIT_FROM = 8 * MATVEC_ROWS
 #: bytes a whole factorisation may take to be kept for further solves (:class:`Factors`);
 #: beyond it the factor-and-solve sweep stores only upper factors (``STORE_BUDGET``)
 FACTOR_BUDGET = int(float(os.environ.get("GLTRACK_BANDED_FACTOR_MB", "192")) * 2**20)
@@ -222,26 +220,14 @@ class BandedSystem:
         if absolute:
             y = np.abs(y)
         win = np.lib.stride_tricks.sliding_window_view(y, S * w)[::w]
-        nwin = len(win)
         if self.windows is None:
             wm = np.abs(self.window) if absolute else self.window
-
-            def part(lo0: int, hi0: int) -> None:
-                # in blocks of rows: the product copies its strided operand (S w values per row)
-                for lo in range(lo0, hi0, MATVEC_ROWS):
-                    hi = min(lo + MATVEC_ROWS, hi0)
-                    out[half + lo:half + hi] = win[lo:hi] @ wm.T
+            # in blocks of rows: the product copies its strided operand (S w values per row)
+            for lo in range(0, len(win), MATVEC_ROWS):
+                out[half + lo:half + min(lo + MATVEC_ROWS, len(win))] = win[lo:lo + MATVEC_ROWS] @ wm.T
         else:
             wv = self.windows[half:n - half]
-
-            def part(lo0: int, hi0: int) -> None:
-                ws = wv[lo0:hi0]
-                out[half + lo0:half + hi0] = np.einsum("kc,krc->kr", win[lo0:hi0], np.abs(ws) if absolute else ws)
-        if nwin >= MATVEC_SPLIT_FROM:  # two halves at once (the same blocks: the same bits)
-            mid = (nwin // 2) // MATVEC_ROWS * MATVEC_ROWS
-            _threads.both(lambda: part(0, mid), lambda: part(mid, nwin))
-        else:
-            part(0, nwin)
+            out[half:n - half] = np.einsum("kc,krc->kr", win, np.abs(wv) if absolute else wv)
         for k, blk in self.special.items():
             P = np.arange(k * w, (k + 1) * w)
             cols = P[:, None] + np.arange(-2 * self.bw, 2 * self.bw + 1)[None, :]

@@ -36,7 +36,6 @@ from ..errors import IllPosedError, SolveError
 from .banded import solve_banded
 from .discretise import input_equation_coeffs, kink_corrections, refine_reference, rest_conditions
 from .problem import Solution, TrackingProblem
-from .threads import both
 
 __all__ = ["METHODS", "DEFAULT_METHOD", "solve", "unpack", "accept", "check_controllable", "solve_accepted",
            "discretisation_error_estimate", "accept_discretisation"]
@@ -186,6 +185,8 @@ def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str,
     if 2 * problem.m >= S:
         raise IllPosedError(f"support {S} is too short for derivative order {2 * problem.m} "
                             f"(needs support >= {2 * problem.m + 1})")
+    # D_k u for k = 0..2m (the products of the sparse D_k, bit for bit, without the matrices)
+    du = [u + 0.0] + [apply_derivative(u, dt, S, k) for k in range(1, 2 * problem.m + 1)]
     res = {k: float(v) for k, v in info.items()}
     m = problem.m
     A, B, C = model.A, model.B, model.C
@@ -193,6 +194,8 @@ def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str,
     coeffs = input_equation_coeffs(problem.mus)
     ker = kink_corrections(problem, None, coeffs) if kinks is None else kinks
     ax, al, au = np.abs(x), np.abs(lam), np.abs(u)
+    d1x, d1l = apply_derivative(ax, dt, S, 1, absolute=True), apply_derivative(al, dt, S, 1, absolute=True)
+    dx = apply_derivative(x, dt, S, 1)
     if model.time_varying:  # A(t_k), B(t_k) per sample
         At, Bt = model_matrices(model, ref.t)
         def mul(v, M, tr=False):  # noqa: E306 - row k: M_k v_k (tr: M_k^T v_k)
@@ -201,31 +204,18 @@ def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str,
         At, Bt = A, B
         def mul(v, M, tr=False):  # noqa: E306
             return v @ M if tr else v @ M.T
-
-    def states() -> tuple[float, float]:
-        d1x, d1l = apply_derivative(ax, dt, S, 1, absolute=True), apply_derivative(al, dt, S, 1, absolute=True)
-        dx = apply_derivative(x, dt, S, 1)
-        fx = mul(x, At) + mul(u, Bt)
-        dyn = _rel((dx - fx - ker[:, :p])[inner], d1x + mul(ax, np.abs(At)) + mul(au, np.abs(Bt)))
-        dl = apply_derivative(lam, dt, S, 1)
-        fl = -(x @ (C.T @ C)) - mul(lam, At, True) + ref.xi @ C
-        cost = _rel((dl - fl - ker[:, p:2 * p])[inner],
-                    d1l + ax @ np.abs(C.T @ C) + mul(al, np.abs(At), True) + np.abs(ref.xi) @ np.abs(C))
-        return dyn, cost
-
-    def inputs() -> tuple[list[np.ndarray], float]:
-        # D_k u for k = 0..2m (the products of the sparse D_k, bit for bit, without the matrices)
-        du = [u + 0.0] + [apply_derivative(u, dt, S, k) for k in range(1, 2 * problem.m + 1)]
-        terms = [coeffs[k] * du[k] for k in range(2 * m + 1) if coeffs[k]]
-        tl = (-1) ** m * mul(lam, Bt, True)
-        ru = sum(terms) + tl - ker[:, 2 * p:]
-        size = sum(abs(coeffs[k]) * (apply_derivative(au, dt, S, k, absolute=True) if k else au)
-                   for k in range(2 * m + 1) if coeffs[k]) + mul(al, np.abs(Bt), True)
-        return du, _rel(ru[m:n - m], size)
-
-    # the two groups share no array: at once on a long grid (the same bits either way)
-    (res["dynamics_rel"], res["costate_rel"]), (du, res["input_rel"]) = \
-        both(states, inputs) if n >= UNPACK_SPLIT_FROM else (states(), inputs())
+    fx = mul(x, At) + mul(u, Bt)
+    res["dynamics_rel"] = _rel((dx - fx - ker[:, :p])[inner], d1x + mul(ax, np.abs(At)) + mul(au, np.abs(Bt)))
+    dl = apply_derivative(lam, dt, S, 1)
+    fl = -(x @ (C.T @ C)) - mul(lam, At, True) + ref.xi @ C
+    res["costate_rel"] = _rel((dl - fl - ker[:, p:2 * p])[inner],
+                              d1l + ax @ np.abs(C.T @ C) + mul(al, np.abs(At), True) + np.abs(ref.xi) @ np.abs(C))
+    terms = [coeffs[k] * du[k] for k in range(2 * m + 1) if coeffs[k]]
+    tl = (-1) ** m * mul(lam, Bt, True)
+    ru = sum(terms) + tl - ker[:, 2 * p:]
+    size = sum(abs(coeffs[k]) * (apply_derivative(au, dt, S, k, absolute=True) if k else au)
+               for k in range(2 * m + 1) if coeffs[k]) + mul(al, np.abs(Bt), True)
+    res["input_rel"] = _rel(ru[m:n - m], size)
     rc = rest_conditions(problem)
     bc = [x[0] - rc.x0, x[-1] - rc.xf, u[0] - rc.u0, u[-1] - rc.uf]
     res["boundary_max"] = float(max(np.abs(b).max() for b in bc))
@@ -234,10 +224,6 @@ def unpack(problem: TrackingProblem, z: np.ndarray, method: str, info: dict[str,
     res["boundary_derivative_scaled"] = float(max(np.abs(du[k][[0, -1]]).max() * ref.dt**k
                                                   for k in rc.orders))
     return Solution(ref.t, x.copy(), lam.copy(), u.copy(), du, res, method)
-
-
-#: samples from which :func:`unpack`'s two groups of residuals run at once
-UNPACK_SPLIT_FROM = 50_000
 
 
 def _rel(r: np.ndarray, size: np.ndarray) -> float:

@@ -1,10 +1,12 @@
 """Two threads for the numerical work of one compile.
 
-The halves of a two-sided banded elimination, and the independent array work of the residual
-checks, run as two calls at once (:func:`both`): one in the calling thread, one in a single
-worker thread.  Their LAPACK calls (:mod:`~gltrack.gls.lapack_nogil`) and numpy's loops on
-long arrays release the GIL, so two cores work at once; the calls share no data, so the
-results are the same bits whether they run at once or one after the other.  The compiler
+The halves of a two-sided banded elimination run as two calls at once (:func:`both`): one in
+the calling thread, one in a single worker thread.  Their LAPACK calls
+(:mod:`~gltrack.gls.lapack_nogil`) release the GIL, so two cores work at once; the calls share
+no data, so the results are the same bits whether they run at once or one after the other.
+(The residual product and the residual checks gain nothing from it: split in two they took
+0.17 s against 0.15 s and 0.63-0.78 s against 0.73-0.82 s at n = 1e6, bound by memory
+bandwidth, not by a core.)  The compiler
 allows two (:data:`gltrack.constants.SOLVE_THREADS`), library callers get one unless they
 ask, and ``--jobs`` workers use one.
 """
