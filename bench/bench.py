@@ -283,6 +283,15 @@ def _timed(cmd, env=None, cwd=ROOT) -> tuple[float, float, int]:
     return wall, ru.ru_maxrss / 1024, os.waitstatus_to_exitcode(status)
 
 
+def compile_bytecode(tree: Path) -> None:
+    """Write the bytecode of ``tree``'s package before timing it, as an installed or once-run
+    package has it: where ``PYTHONDONTWRITEBYTECODE`` is set, a module edited since its
+    ``.pyc`` was written is compiled again by every process (banded.py alone: ~30 ms)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(Path(tree) / "gltrack")], env=env, check=False,
+                   stdout=subprocess.DEVNULL)
+
+
 def whole_process(quick: bool) -> dict:
     """``gltrack compile`` of the long specs (bench/long_spec.py) as a user runs it, a fresh
     process each, beside ``python -c "import numpy, scipy.linalg, yaml"`` and the generic
@@ -293,6 +302,7 @@ def whole_process(quick: bool) -> dict:
 
     env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    compile_bytecode(ROOT)
     base_cmd = [sys.executable, "-c", "import numpy, scipy.linalg, yaml"]
     out: dict = {"baseline_command": " ".join(base_cmd[1:]), "cases": []}
     loops = [(1, 7), (100, 3)] + ([] if quick else [(2490, 1)])

@@ -30,6 +30,10 @@ def main(argv: list[str]) -> int:
     from long_spec import spec  # noqa: PLC0415
 
     from bench import _timed as timed  # noqa: PLC0415 - the bench's own child timer and spec writer
+    from bench import compile_bytecode  # noqa: PLC0415
+
+    for tree in trees.values():  # both with their bytecode written, whatever the environment says
+        compile_bytecode(Path(tree))
 
     env0 = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "PYTHONPATH")}
     cases = [(1, 7), (100, 3)] + ([] if quick else [(2490, 1)])
