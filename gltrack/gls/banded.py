@@ -37,7 +37,7 @@ unknowns in the opposite order, :meth:`BandedSystem.reversed`: banded alike, wit
 a small square system, solved densely (LU with partial pivoting), and each half's back
 substitution starts from its values.  The halves share no data: they run in two threads
 where :func:`set_threads` allows (the LAPACK calls release the GIL,
-:mod:`~gltrack.gls.lapack_nogil`), each with half the budgets below.  Whether a system is
+:mod:`~gltrack.gls.lapack_nogil`), each with half the budgets below (less :data:`TWO_SIDED_RESERVE`).  Whether a system is
 eliminated one- or two-sided depends on its size alone, never on the threads, so the result
 is the same bits with one thread or two.  (The middle's pivots take part in the smallest
 pivot: they are those of a twisted factorisation, ``1 / |(K^-1)_ii|``, so a smaller one than
@@ -98,6 +98,9 @@ KL_PAD_FROM = 24
 #: unknowns from which the system is eliminated from both ends towards the middle
 #: (:class:`TwoSided`), the halves concurrently where two threads are allowed (:func:`set_threads`)
 TWO_SIDED_FROM = 40960
+#: bytes of the factor budget left to what two halves at once hold besides their factors (the
+#: second thread's work arrays and malloc arena): measured 40-80 MB more peak at n = 1e6
+TWO_SIDED_RESERVE = 64 * 2**20
 #: a pivot below this (rows have unit norm, columns unit RMS) means the system is singular
 PIVOT_TOL = 1e-13
 
@@ -760,12 +763,14 @@ def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int,
           rsys: BandedSystem | None = None) -> tuple[np.ndarray, float, int]:
     """One factor-and-solve sweep for the right-hand side ``f``: returns ``(y, min_pivot,
     recomputed)``.  With a :class:`TwoSided` plan (``rsys``: ``sysm`` reversed) the two
-    halves are eliminated concurrently (:func:`~gltrack.gls.threads.both`), each with half the budget."""
+    halves are eliminated concurrently (:func:`~gltrack.gls.threads.both`), each with half the
+    budget less :data:`TWO_SIDED_RESERVE`."""
     N, bw = sysm.n * sysm.w, sysm.bw
     if isinstance(plan, TwoSided):
         rsys = rsys if rsys is not None else sysm.reversed()
-        front = _half_sweep(sysm, plan.front, f, budget // 2, "f")
-        back = _half_sweep(rsys, plan.back, f[::-1], budget // 2, "r")
+        half = max(budget - TWO_SIDED_RESERVE, 0) // 2
+        front = _half_sweep(sysm, plan.front, f, half, "f")
+        back = _half_sweep(rsys, plan.back, f[::-1], half, "r")
         (p1, r1, mp1), (p2, r2, mp2) = _threads.both(lambda: next(front), lambda: next(back))
         mid = _Middle(sysm, plan.c1, plan.c2, p1, p2)
         min_piv = min(mp1, mp2, mid.min_pivot)
