@@ -62,7 +62,7 @@ def compile_problem(compiled: CompiledSpec, progress: Callable[[str], None] | No
     ``"error estimate"``, ``"limits"``); ``blas_threads`` bounds the BLAS threads of the
     solves (:data:`~gltrack.constants.BLAS_THREADS`; the environment is not consulted), or None
     where the caller set them for the process (:func:`gltrack.cli.entry.main`);
-    ``solve_threads`` the threads of a long banded solve (:func:`gltrack.gls.banded.set_threads`)."""
+    ``solve_threads`` the threads of a long banded solve (:func:`gltrack.gls.threads.set_threads`)."""
     old = set_threads(solve_threads)
     try:
         if blas_threads is None:  # set for the whole process before BLAS was loaded (the CLI)

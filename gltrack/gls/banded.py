@@ -36,12 +36,13 @@ unknowns in the opposite order, :meth:`BandedSystem.reversed`: banded alike, wit
 ``2 bw + 2 w`` unknowns; the ``bw`` rows each half leaves over and the middle's own rows form
 a small square system, solved densely (LU with partial pivoting), and each half's back
 substitution starts from its values.  The halves share no data: they run in two threads
-where :func:`set_threads` allows (the LAPACK calls release the GIL,
-:mod:`~gltrack.gls.lapack_nogil`), each with half the budgets below (less :data:`TWO_SIDED_RESERVE`).  Whether a system is
-eliminated one- or two-sided depends on its size alone, never on the threads, so the result
-is the same bits with one thread or two.  (The middle's pivots take part in the smallest
-pivot: they are those of a twisted factorisation, ``1 / |(K^-1)_ii|``, so a smaller one than
-the one-sided elimination shows is still a lower bound of the condition number.)
+where :func:`~gltrack.gls.threads.set_threads` allows (the LAPACK calls release the GIL,
+:mod:`~gltrack.gls.lapack_nogil`), each with half the budgets below (less
+:data:`TWO_SIDED_RESERVE`).  Whether a system is eliminated one- or two-sided depends on its
+size alone, never on the threads, so the result is the same bits with one thread or two.
+(The middle's pivots take part in the smallest pivot: they are those of a twisted
+factorisation, ``1 / |(K^-1)_ii|``, so a smaller one than the one-sided elimination shows is
+still a lower bound of the condition number.)
 
 Memory.  The upper factor costs up to ``(2 bw + 1)`` doubles per unknown (stored without its
 superdiagonals that pivoting left zero, about ``4 bw / 3 + 1``); where the factors exceed
@@ -68,6 +69,7 @@ from . import threads as _threads
 from .discretise import input_equation_coeffs, kink_corrections, rest_conditions, stencil_tables
 from .lapack_nogil import gbtrf, gbtrs
 from .problem import TrackingProblem
+from .threads import set_threads
 
 __all__ = ["solve_banded", "solve_banded_system", "BandedSystem", "banded_system", "STORE_BUDGET",
            "CHUNK_SAMPLES", "Factors", "defect_correction", "FACTOR_BUDGET", "TwoSided",
@@ -587,26 +589,17 @@ def _plan(n: int, w: int, bw: int, S: int):
     ``KL_PAD_FROM`` is padded to ``KL_MIN``: LAPACK's ``dgbtrf`` uses its blocked (level-3)
     code only for ``kl > 32``.
     """
-    half = S // 2
     edge = 4 * S  # samples in the first and in the last chunk
-
-    def padded(kl: int) -> int:
-        return max(kl, KL_MIN) if kl >= KL_PAD_FROM else kl
-
-    klm = padded(bw)
     if n < 3 * edge:
-        return [(0, n * w, padded(2 * bw), 2 * bw)]
+        return [(0, n * w, _padded(2 * bw), 2 * bw)]
     last_start = n - edge
-    middle = last_start - edge
-    per_chunk = CHUNK_SAMPLES or max(64, CHUNK_UNKNOWNS // w)
-    nmid = max(1, int(round(middle / per_chunk)))
-    cuts = [0] + [edge + (middle * i) // nmid for i in range(nmid)] + [last_start]
-    plan = []
-    for i in range(len(cuts) - 1):
-        plan.append((cuts[i] * w, cuts[i + 1] * w, klm, 2 * bw if i == 0 else bw))
-    plan.append((last_start * w, n * w, padded(2 * bw), bw))
-    assert last_start <= n - 1 - 3 * half
-    return plan
+    assert last_start <= n - 1 - 3 * (S // 2)
+    return _half_plan(last_start, w, bw, S) + [(last_start * w, n * w, _padded(2 * bw), bw)]
+
+
+def _padded(kl: int) -> int:
+    """``kl`` as handed to dgbtrf (:data:`KL_PAD_FROM`, :data:`KL_MIN`)."""
+    return max(kl, KL_MIN) if kl >= KL_PAD_FROM else kl
 
 
 def _usolve(lu, kd: int, c: int, rhs: np.ndarray) -> np.ndarray:
@@ -651,7 +644,7 @@ def _half_plan(k: int, w: int, bw: int, S: int) -> list:
     """The chunks eliminating the first ``k`` samples' unknowns, all of them leaving rows
     over: the start corner (``ku = 2 bw``), then interior chunks."""
     edge = 4 * S
-    klm = max(bw, KL_MIN) if bw >= KL_PAD_FROM else bw
+    klm = _padded(bw)
     per_chunk = CHUNK_SAMPLES or max(64, CHUNK_UNKNOWNS // w)
     nmid = max(1, int(round((k - edge) / per_chunk)))
     cuts = [0] + [edge + ((k - edge) * i) // nmid for i in range(nmid + 1)]
@@ -759,18 +752,15 @@ def _half_sweep(sysm: BandedSystem, plan, f: np.ndarray, budget: int, tag: str):
     yield recomputed
 
 
-def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int,
-          rsys: BandedSystem | None = None) -> tuple[np.ndarray, float, int]:
+def _pass(sysm: BandedSystem, plan, f: np.ndarray, budget: int) -> tuple[np.ndarray, float, int]:
     """One factor-and-solve sweep for the right-hand side ``f``: returns ``(y, min_pivot,
-    recomputed)``.  With a :class:`TwoSided` plan (``rsys``: ``sysm`` reversed) the two
-    halves are eliminated concurrently (:func:`~gltrack.gls.threads.both`), each with half the
-    budget less :data:`TWO_SIDED_RESERVE`."""
+    recomputed)``.  With a :class:`TwoSided` plan the two halves are eliminated concurrently
+    (:func:`~gltrack.gls.threads.both`), each with half the budget less :data:`TWO_SIDED_RESERVE`."""
     N, bw = sysm.n * sysm.w, sysm.bw
     if isinstance(plan, TwoSided):
-        rsys = rsys if rsys is not None else sysm.reversed()
         half = max(budget - TWO_SIDED_RESERVE, 0) // 2
         front = _half_sweep(sysm, plan.front, f, half, "f")
-        back = _half_sweep(rsys, plan.back, f[::-1], half, "r")
+        back = _half_sweep(sysm.reversed(), plan.back, f[::-1], half, "r")
         (p1, r1, mp1), (p2, r2, mp2) = _threads.both(lambda: next(front), lambda: next(back))
         mid = _Middle(sysm, plan.c1, plan.c2, p1, p2)
         min_piv = min(mp1, mp2, mid.min_pivot)
@@ -814,15 +804,6 @@ class _Middle:
 
     def solve(self, r1: np.ndarray, rows: np.ndarray, r2: np.ndarray) -> np.ndarray:
         return lu_solve(self.lu, np.concatenate([r1, rows, r2]), check_finite=False)
-
-
-def set_threads(threads: int) -> int:
-    """Threads the banded solver may use (1 or 2: the two halves of a two-sided
-    elimination run concurrently with 2); returns the previous setting
-    (:func:`gltrack.gls.threads.set_threads`)."""
-    return _threads.set_threads(threads)
-
-
 
 
 class _Chunk(NamedTuple):
@@ -908,11 +889,11 @@ class Factors:
     instead of a factorisation, which makes iterative refinement and the defect correction of
     the error estimate (:func:`defect_correction`) cheap."""
 
-    def __init__(self, sysm: BandedSystem, plan, rsys: BandedSystem | None = None):
+    def __init__(self, sysm: BandedSystem, plan):
         self.sysm, self.plan = sysm, plan
         self.middle = None
         if isinstance(plan, TwoSided):
-            rsys = rsys if rsys is not None else sysm.reversed()
+            rsys = sysm.reversed()
             (self.chunks, p1, m1), (self.rchunks, p2, m2) = _threads.both(
                 lambda: _factor_chunks(sysm, plan.front, False, "fab0"),
                 lambda: _factor_chunks(rsys, plan.back, False, "rab0"))
@@ -922,11 +903,6 @@ class Factors:
         else:
             self.chunks, _, self.min_pivot = _factor_chunks(sysm, plan, True, "ab0")
             self.rchunks = []
-
-    @property
-    def nbytes(self) -> int:
-        return sum(ch.lower.nbytes + ch.upper.nbytes + (ch.QT.nbytes + ch.coupling.nbytes if ch.QT is not None else 0)
-                   for ch in self.chunks + self.rchunks)
 
     def solve(self, f: np.ndarray) -> np.ndarray:
         """``K^-1 f`` (scaled unknowns ``y``)."""
@@ -1026,11 +1002,7 @@ def solve_banded_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float
 def _solve_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float], Factors | None]:
     n, w = sysm.n, sysm.w
     plan = _plan_for(sysm)
-    rsys = None
-    nchunks = len(plan)
-    if isinstance(plan, TwoSided):
-        rsys = sysm.reversed()
-        nchunks = len(plan.front) + len(plan.back) + 1
+    nchunks = len(plan.front) + len(plan.back) + 1 if isinstance(plan, TwoSided) else len(plan)
     fnorm = max(np.linalg.norm(sysm.f), 1e-300)
     knorm = sysm.norm_inf()
     af = np.abs(sysm.f)
@@ -1052,17 +1024,17 @@ def _solve_system(sysm: BandedSystem) -> tuple[np.ndarray, dict[str, float], Fac
     factors = None
     recomputed = 0
     if factor_bytes(sysm, plan) <= FACTOR_BUDGET:
-        factors = Factors(sysm, plan, rsys)
+        factors = Factors(sysm, plan)
         min_piv = factors.min_pivot
         y = factors.solve(sysm.f)
 
         def again(r):
             return factors.solve(r)
     else:
-        y, min_piv, recomputed = _pass(sysm, plan, sysm.f, STORE_BUDGET, rsys)
+        y, min_piv, recomputed = _pass(sysm, plan, sysm.f, STORE_BUDGET)
 
         def again(r):
-            return _pass(sysm, plan, r, STORE_BUDGET, rsys)[0]
+            return _pass(sysm, plan, r, STORE_BUDGET)[0]
     res, res_rel, back, comp = figures(y)
     steps = 0
     # LU with partial pivoting is normwise backward stable; a componentwise backward error

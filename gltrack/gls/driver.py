@@ -40,7 +40,6 @@ from .problem import Solution, TrackingProblem
 __all__ = ["METHODS", "DEFAULT_METHOD", "solve", "unpack", "accept", "check_controllable", "solve_accepted",
            "discretisation_error_estimate", "accept_discretisation"]
 
-#: solver name (:data:`gltrack.constants.SOLVERS`) -> function(problem, kinks=None) -> (z, info)
 def solve_sparse(problem: TrackingProblem, kinks: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, float]]:
     """:func:`gltrack.gls.sparse.solve_sparse` (scipy.sparse is loaded when it is first used:
     a compile on the default method does not pay for its import)."""
@@ -49,6 +48,7 @@ def solve_sparse(problem: TrackingProblem, kinks: np.ndarray | None = None) -> t
     return generic(problem, kinks=kinks)
 
 
+#: solver name (:data:`gltrack.constants.SOLVERS`) -> function(problem, kinks=None) -> (z, info)
 METHODS = dict(zip(SOLVERS, (solve_banded, solve_sparse)))
 DEFAULT_METHOD = SOLVERS[0]
 

@@ -86,14 +86,12 @@ def test_an_unknown_solver_is_exit_2(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-def test_a_long_program_gives_the_same_bytes_with_one_solve_thread_or_two(tmp_path):
+def test_a_long_program_gives_the_same_bytes_with_one_solve_thread_or_two(tmp_path, monkeypatch):
     """A program long enough for the two-sided elimination (two threads in a compile alone,
     one in a ``--jobs`` worker): every file the same bytes either way."""
-    import sys  # noqa: PLC0415
-
     from gltrack.gls import banded  # noqa: PLC0415
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[2] / "bench"))
     from long_spec import spec as long_spec  # noqa: PLC0415
 
     path = tmp_path / "long.yaml"
